@@ -4,6 +4,11 @@ Every run (variant × seed) of one task is vmapped into a single jitted program.
 runs in chunks of iterations so that progress is printed while it goes; chunking does not
 change the numbers (a resumed run equals an uninterrupted one). The results go into a run
 folder (metrics.csv, summary.md, config.json, plots) written atomically.
+
+`--max-seconds S` bounds the wall-clock (compile included): once S has passed, training stops
+after the chunk in flight, programs not yet started are skipped (the first always runs, each
+for at least one chunk), every run is cut to the iterations that all programs reached, and
+the folder says PARTIAL, with what was planned.
 """
 from __future__ import annotations
 
@@ -38,6 +43,8 @@ def _parse(argv):
     p.add_argument("--out", help="run folder to write (default: runs/<sweep>-<preset>-<time>)")
     p.add_argument("--progress", type=int, default=20, help="about how many progress lines (default 20)")
     p.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
+    p.add_argument("--max-seconds", type=float, default=None,
+                   help="stop after this much wall-clock and write what was done, marked PARTIAL")
     p.add_argument("--save-state", action="store_true",
                    help="also save each program's final TrainState (orbax) under <out>/state/")
     return p.parse_args(argv)
@@ -151,8 +158,12 @@ def _chunks(total: int, wanted: int) -> list[int]:
     return [size] * (total // size) + ([total % size] if total % size else [])
 
 
-def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=print):
-    """Train the plan's runs of one program on one task; returns (metrics {name: [r, I]}, timings, state)."""
+def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=print, deadline=None):
+    """Train the plan's runs of one program on one task; returns (metrics {name: [r, I]}, timings, state).
+
+    deadline: a time.perf_counter() value after which no further chunk starts; the first chunk
+    always runs, so I is at least one chunk and may be fewer than the config's iterations.
+    """
     import jax
     from ppo_jax import make_trainer, stack
 
@@ -178,6 +189,9 @@ def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=prin
     variant_of = np.array([p.runs[i]["variant"] for i in index])
     parts, done, t1 = [], 0, time.perf_counter()
     for n in chunks:
+        if done and deadline is not None and time.perf_counter() > deadline:
+            log(f"{tag}: --max-seconds reached; stopped after {done}/{cfg.num_iterations} iterations")
+            break
         state, m = compiled[n](state, hp)
         parts.append(jax.device_get(m))
         done += n
@@ -189,27 +203,40 @@ def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=prin
             f"{done * cfg.batch_size * len(index) / max(elapsed, 1e-9):,.0f} steps/s  | {shown}{more}")
     train_s = time.perf_counter() - t1
     metrics = {k: np.concatenate([x[k] for x in parts], axis=1).astype(np.float64) for k in parts[0]}
-    return metrics, {"compile_s": compile_s, "train_s": train_s,
-                     "env_steps_per_s": cfg.num_iterations * cfg.batch_size * len(index) / train_s}, state
+    return metrics, {"compile_s": compile_s, "train_s": train_s, "iterations": done,
+                     "env_steps_per_s": done * cfg.batch_size * len(index) / max(train_s, 1e-9)}, state
 
 
-def run_plan(p: Plan, progress: int = 20, log=print):
-    """Every program of the plan on every task.
+def run_plan(p: Plan, progress: int = 20, log=print, max_seconds=None):
+    """Every program of the plan on every task, within max_seconds of wall-clock if given.
 
-    Returns (runs, metrics {name: [R, I]}, timings, states {program name: vmapped TrainState}).
+    Returns (runs, metrics {name: [R, I]}, timings, states {program name: vmapped TrainState},
+    partial): partial is None when everything ran, else a dict saying what was cut.
     """
-    runs, blocks, timings, states = [], [], {}, {}
+    deadline = None if max_seconds is None else time.perf_counter() + max_seconds
+    runs, blocks, timings, states, skipped = [], [], {}, {}, []
     for env_name in p.envs:
         by_run = [None] * len(p.runs)
         for n, (key, index) in enumerate(p.programs.items()):
             name = f"{env_name} {dict(key)}" if key else env_name
-            metrics, timings[name], states[f"{env_name}-{n}"] = run_program(p, env_name, key, progress, log)
+            if timings and deadline is not None and time.perf_counter() > deadline:
+                skipped.append(name)
+                continue
+            metrics, timings[name], states[f"{env_name}-{n}"] = run_program(
+                p, env_name, key, progress, log, deadline)
             for j, i in enumerate(index):
                 by_run[i] = {k: v[j] for k, v in metrics.items()}
-        blocks += by_run
-        runs += [{"run": len(runs) + i, "env": env_name, **r} for i, r in enumerate(p.runs)]
-    metrics = {k: np.stack([b[k] for b in blocks]) for k in blocks[0]}
-    return runs, metrics, timings, states
+        runs += [{"run": len(runs) + k, "env": env_name, **p.runs[i]}
+                 for k, i in enumerate(i for i, b in enumerate(by_run) if b is not None)]
+        blocks += [b for b in by_run if b is not None]
+    planned = p.configs[next(iter(p.configs))].num_iterations
+    reached = min(len(b["env_steps"]) for b in blocks)
+    metrics = {k: np.stack([b[k][:reached] for b in blocks]) for k in blocks[0]}
+    partial = None
+    if skipped or reached < planned:
+        partial = {"planned_iterations": planned, "iterations": reached,
+                   "planned_runs": len(p.runs) * len(p.envs), "runs": len(runs), "skipped_programs": skipped}
+    return runs, metrics, timings, states, partial
 
 
 def _extra(report, states):
@@ -247,19 +274,27 @@ def main(argv=None) -> int:
         return 2
 
     import jax
-    runs, metrics, timings, states = run_plan(p, args.progress)
+    if args.max_seconds is not None and args.max_seconds <= 0:
+        print(f"error: --max-seconds must be > 0, got {args.max_seconds}", file=sys.stderr)
+        return 2
+    runs, metrics, timings, states, partial = run_plan(p, args.progress, max_seconds=args.max_seconds)
+    title = f"{p.sweep.name} ({p.preset_name})"
+    if partial:
+        title += (f" — PARTIAL: --max-seconds {args.max_seconds:g} stopped it after "
+                  f"{partial['iterations']}/{partial['planned_iterations']} iterations, "
+                  f"{partial['runs']}/{partial['planned_runs']} runs")
     config = {
         "command": "python -m experiments.sweep " + " ".join(sys.argv[1:] if argv is None else argv),
         "sweep": p.sweep.name, "preset": p.preset_name, "grid": args.grid, "seeds": p.seeds,
         "envs": list(p.envs),
         "configs": {f"{e} {dict(k)}" if k else e: dataclasses.asdict(c) for (e, k), c in p.configs.items()},
         "hparams": [{k: float(v) for k, v in dataclasses.asdict(h).items()} for h in p.hparams],
-        "runs": runs, "timings": timings,
+        "runs": runs, "timings": timings, "complete": partial is None, "partial": partial,
         "jax": jax.__version__, "device": str(jax.devices()[0]),
         "date": datetime.datetime.now().isoformat(timespec="seconds"),
     }
     folder = write_run_folder(out, config, runs, metrics, list(p.sweep.swept),
-                              title=f"{p.sweep.name} ({p.preset_name})", overwrite=args.overwrite,
+                              title=title, overwrite=args.overwrite,
                               extra=_extra(p.sweep.report, states if args.save_state else None))
     print(f"\nwrote {folder}/ (metrics.csv, summary.md, config.json, plots)\n")
     print((folder / "summary.md").read_text())

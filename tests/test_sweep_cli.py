@@ -60,6 +60,7 @@ def test_existing_out_is_refused(tiny_run, capsys):
     (["outer_lr", "--config", "num_minibatches=7"], "num_minibatches=7 does not divide the batch"),
     (["outer_lr", "--preset", "huge"], "unknown preset 'huge' for sweep 'outer_lr'"),
     (["outer_lr", "--seeds", "0"], "--seeds must be >= 1, got 0"),
+    (["outer_lr", "--max-seconds", "0"], "--max-seconds must be > 0, got 0.0"),
 ])
 def test_bad_input_is_refused_before_compiling(argv, message, capsys, monkeypatch):
     import jax
@@ -70,6 +71,24 @@ def test_bad_input_is_refused_before_compiling(argv, message, capsys, monkeypatc
     monkeypatch.setattr(jax, "jit", no_compile)
     assert sweep.main(argv) == 2
     assert message in capsys.readouterr().err
+
+
+def test_max_seconds_writes_a_marked_partial_folder(tiny_run, tmp_path):
+    """A budget that ends at the first chunk: the folder says PARTIAL and holds that chunk's
+    iterations, equal to the first iterations of the uninterrupted run."""
+    out = tmp_path / "partial"
+    assert sweep.main(["outer_lr", "--preset", "tiny", "--out", str(out), "--progress", "4",
+                       "--max-seconds", "1e-6"]) == 0
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["complete"] is False
+    assert cfg["partial"] == {"planned_iterations": 8, "iterations": 2, "planned_runs": 6, "runs": 6,
+                              "skipped_programs": []}
+    assert "PARTIAL" in (out / "summary.md").read_text().splitlines()[0]
+    part, full = load_run_folder(out)["rows"], load_run_folder(tiny_run)["rows"]
+    assert len(part["run"]) == 6 * 2
+    first = np.isin(full["env_steps"], [512, 1024])
+    np.testing.assert_allclose(part["episode_return"], full["episode_return"][first], rtol=1e-6)
+    assert json.loads((tiny_run / "config.json").read_text())["complete"] is True
 
 
 def test_list_names_the_sweeps(capsys):
