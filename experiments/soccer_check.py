@@ -1,6 +1,7 @@
-"""`python -m experiments.soccer_check`: does PPO on `soccer_walker2d` move the ball goalward?
+"""`python -m experiments.soccer_check`: does PPO on a soccer task move the ball goalward?
 
-Trains plain PPO (outer step off) on `soccer_walker2d` for a small CPU budget, then plays
+Trains plain PPO (outer step off) on --env (`soccer_walker2d`, the default, or
+`soccer_humanoid`) for a small CPU budget, then plays
 --episodes episodes (the same reset keys for every policy, so the comparison is paired) with
   trained   the trained policy's mean action (with its observation-normalizer statistics),
   random    actions uniform in the control range,
@@ -33,11 +34,12 @@ import numpy as np
 
 from ppo_jax import Config, HParams, make_trainer
 
-ENV = "soccer_walker2d"
+ENVS = ("soccer_walker2d", "soccer_humanoid")
 
 
 def _parse(argv):
     p = argparse.ArgumentParser(prog="python -m experiments.soccer_check", description=__doc__.split("\n\n")[0])
+    p.add_argument("--env", default=ENVS[0], choices=ENVS, help=f"default {ENVS[0]}")
     p.add_argument("--env-steps", type=int, default=98_304, help="env steps to train (default 96 iterations of 1024)")
     p.add_argument("--train-seconds", type=float, default=720.0,
                    help="stop training early after this many seconds from the start (default 720)")
@@ -46,7 +48,7 @@ def _parse(argv):
     p.add_argument("--num-steps", type=int, default=32)
     p.add_argument("--chunk", type=int, default=8, help="iterations per compiled chunk (default 8)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="runs/soccer_check")
+    p.add_argument("--out", default=None, help="default runs/soccer_check (runs/soccer_check_humanoid)")
     return p.parse_args(argv)
 
 
@@ -101,10 +103,17 @@ def _summary(stats) -> dict:
     return out
 
 
+def _write(path: Path, text: str):
+    """Write via a temporary file and rename, so that a crash leaves no half-written result."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
 def main(argv=None):
     args = _parse(argv)
     t0 = time.perf_counter()
-    config = Config(env=ENV, num_envs=args.num_envs, num_steps=args.num_steps, num_minibatches=4,
+    config = Config(env=args.env, num_envs=args.num_envs, num_steps=args.num_steps, num_minibatches=4,
                     num_epochs=10, total_env_steps=args.env_steps, hidden_sizes=(64, 64),
                     outer_params="none")
     hp = HParams.make(norm_obs=1.0, scale_reward=1.0, anneal_lr=0.0).validate(config)
@@ -135,7 +144,7 @@ def main(argv=None):
     paired = np.asarray(raw["trained"]["ball_progress"]) - np.asarray(raw["random"]["ball_progress"])
 
     record = {
-        "env": ENV, "config": {k: getattr(config, k) for k in ("num_envs", "num_steps", "num_minibatches",
+        "env": args.env, "config": {k: getattr(config, k) for k in ("num_envs", "num_steps", "num_minibatches",
                                                              "num_epochs", "hidden_sizes")},
         "hparams": {"norm_obs": 1.0, "scale_reward": 1.0, "anneal_lr": 0.0, "others": "defaults"},
         "env_steps_trained": done_iters * config.batch_size, "train_seconds": round(train_seconds, 1),
@@ -146,22 +155,22 @@ def main(argv=None):
                                                "sem": float(paired.std(ddof=1) / np.sqrt(len(paired)))},
         "training_log": log,
     }
-    out = Path(args.out)
+    out = Path(args.out or ("runs/soccer_check" if args.env == ENVS[0] else "runs/soccer_check_humanoid"))
     out.mkdir(parents=True, exist_ok=True)
-    (out / "result.json").write_text(json.dumps(record, indent=2))
+    _write(out / "result.json", json.dumps(record, indent=2))
     rows = ["| policy | ball brought nearer the goal (m / episode) | goal rate | fell | length | return |",
             "|---|---|---|---|---|---|"]
     for name, r in results.items():
         f = lambda k, d=3: f"{r[k]['mean']:.{d}f} ± {r[k]['sem']:.{d}f}"
         rows.append(f"| {name} | {f('ball_progress')} | {f('scored', 2)} | {f('fell', 2)} | "
                     f"{f('length', 1)} | {f('return', 1)} |")
-    md = [f"# soccer_check: {ENV}", "",
+    md = [f"# soccer_check: {args.env}", "",
           f"PPO trained {record['env_steps_trained']} env steps in {record['train_seconds']} s "
           f"(compiles included) on {record['machine']}; {args.episodes} evaluation episodes per "
           f"policy, the same starts for each; mean ± standard error.", "", *rows, "",
           f"Trained − random, paired per start: {paired.mean():.3f} ± "
           f"{paired.std(ddof=1) / np.sqrt(len(paired)):.3f} m.", ""]
-    (out / "result.md").write_text("\n".join(md))
+    _write(out / "result.md", "\n".join(md))
     print("\n".join(md))
 
 
