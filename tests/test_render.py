@@ -1,4 +1,4 @@
-"""render_rollout: a 5-frame GIF of an MJX task (skipped where no headless OpenGL works)."""
+"""render_rollout: a 5-frame GIF of an MJX task (skipped where no headless OpenGL works); MP4 writing."""
 from __future__ import annotations
 
 import os
@@ -30,3 +30,18 @@ def test_render_rejects_non_mjx_tasks_and_bad_paths(tmp_path):
         render.render_rollout("cartpole", None, jax.random.key(0), 2, None)
     with pytest.raises(ValueError, match=".gif, .mp4"):
         render.write_video(np.zeros((2, 4, 4, 3), np.uint8), tmp_path / "x.avi", 10)
+
+
+def test_write_video_mp4_round_trip(tmp_path):
+    """An MP4 of synthetic frames decodes to the same number of frames, size and colours."""
+    pytest.importorskip("imageio_ffmpeg", reason="MP4 needs imageio with imageio-ffmpeg")
+    import imageio.v3 as iio
+
+    t = np.arange(6)[:, None, None, None]
+    frames = np.broadcast_to(np.array([200, 40, 40], np.uint8), (6, 64, 96, 3)).copy()
+    frames[..., 1] = (40 * t).astype(np.uint8)[..., 0]  # green rises frame by frame
+    path = tmp_path / "x.mp4"
+    render.write_video(frames, path, fps=10)
+    back = iio.imread(path, plugin="FFMPEG")
+    assert back.shape == frames.shape
+    np.testing.assert_allclose(back.reshape(6, -1, 3).mean(1), frames.reshape(6, -1, 3).mean(1), atol=8)
