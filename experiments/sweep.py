@@ -153,9 +153,14 @@ def plan(sweep_name, preset=None, env=None, seeds=None, steps=None, grid=False,
     return Plan(sw, preset_name, task_names, n_seeds, variants, configs, programs, per_run, runs)
 
 
-def _chunks(total: int, wanted: int) -> list[int]:
-    size = max(1, -(-total // max(wanted, 1)))
-    return [size] * (total // size) + ([total % size] if total % size else [])
+def chunk_size(total: int, wanted: int) -> int:
+    """The largest divisor of `total` iterations that is at most ⌈total / wanted⌉.
+
+    Every chunk then has one size, so the program compiles once (a remainder chunk of another
+    length would be a second compile of the whole program, doubling the compile time).
+    """
+    target = max(1, -(-total // max(wanted, 1)))
+    return max(d for d in range(1, target + 1) if total % d == 0)
 
 
 def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=print, deadline=None):
@@ -181,20 +186,24 @@ def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=prin
     init = jax.jit(jax.vmap(trainer.init))
     run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None)), static_argnums=2, donate_argnums=0)
     state = init(keys, hp)
-    chunks = _chunks(cfg.num_iterations, progress)
-    compiled = {n: run.lower(state, hp, n).compile() for n in sorted(set(chunks))}
+    n = chunk_size(cfg.num_iterations, progress)
+    count = cfg.num_iterations // n
+    every = max(1, round(count / max(progress, 1)))  # print about `progress` lines
+    compiled = run.lower(state, hp, n).compile()
     compile_s = time.perf_counter() - t0
     log(f"{tag}: compiled in {compile_s:.1f} s")
 
     variant_of = np.array([p.runs[i]["variant"] for i in index])
     parts, done, t1 = [], 0, time.perf_counter()
-    for n in chunks:
+    for c in range(count):
         if done and deadline is not None and time.perf_counter() > deadline:
             log(f"{tag}: --max-seconds reached; stopped after {done}/{cfg.num_iterations} iterations")
             break
-        state, m = compiled[n](state, hp)
+        state, m = compiled(state, hp)
         parts.append(jax.device_get(m))
         done += n
+        if (c + 1) % every and c + 1 < count:
+            continue
         elapsed = time.perf_counter() - t1
         final = final_values(np.concatenate([x["episode_return"] for x in parts], axis=1))
         shown = "  ".join(f"{v}: {np.nanmean(final[variant_of == v]):.1f}" for v in labels[:4])

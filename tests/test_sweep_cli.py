@@ -101,3 +101,10 @@ def test_grid_has_fifteen_points():
     p = sweep.plan("outer_lr", "tiny", grid=True, seeds=1)
     points = {(r["outer_lr"], r["outer_decay"]) for r in p.runs}
     assert len(points) == 15 and (3.0, 0.95) in {(a, round(b, 2)) for a, b in points}
+
+
+@pytest.mark.parametrize("total, wanted, size", [(488, 40, 8), (976, 40, 16), (8, 4, 2), (100, 20, 5),
+                                                 (97, 20, 1), (10, 100, 1), (7, 1, 7)])
+def test_chunk_size_divides_the_iterations(total, wanted, size):
+    """One chunk length (one compile): the largest divisor of total not above ⌈total/wanted⌉."""
+    assert sweep.chunk_size(total, wanted) == size and total % size == 0
