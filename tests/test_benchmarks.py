@@ -1,0 +1,23 @@
+"""The GPU benchmarks' measuring functions run end to end at a toy size on the CPU (no timing
+is checked: the figures come from running them on a GPU)."""
+import importlib.util
+import math
+from pathlib import Path
+
+import pytest
+
+
+def _load(name):
+    path = Path(__file__).parent.parent / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("wrapped", [False, True])
+def test_env_throughput_row(wrapped):
+    row = _load("env_throughput").throughput("inverted_pendulum", num_envs=4, steps=3, repeats=1, wrapped=wrapped)
+    assert row["env"] == "inverted_pendulum" and row["wrapped"] is wrapped and row["num_envs"] == 4
+    assert math.isfinite(row["env_steps_per_s"]) and row["env_steps_per_s"] > 0
+    assert row["env_steps_per_s"] == pytest.approx(4 * 3 / row["best_run_s"])
