@@ -19,6 +19,12 @@ episode, trained 1.05 ± 0.10 m, random 0.036 ± 0.012 m, untrained 0.002 ± 0.0
 s.e., 32 episodes); paired trained − random 1.02 ± 0.09 m. No goals (the line is 2.1 m away);
 the trained walker falls in 31 of 32 episodes, after 320 steps on average. Stopped by the time
 cap at 73,728 steps on a busier machine, the same run gave trained 0.19 ± 0.05 m.
+
+`--env soccer_humanoid` (same machine, 2026-12-14, defaults, `--train-seconds 3000`: 98,304
+steps in 2,376 s): the trained humanoid stays up longer (55.7 ± 1.5 steps against random
+24.8 ± 1.3, untrained 32.7 ± 0.1) but never reaches the ball, which starts 0.6 m ahead: ball
+progress 0.000 for every policy. That budget shows nothing about the humanoid's soccer;
+it needs far more training (a GPU run).
 """
 from __future__ import annotations
 
