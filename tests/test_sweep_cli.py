@@ -1,5 +1,8 @@
 """The main job end to end on a tiny budget, and its refusals of bad input."""
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -76,9 +79,12 @@ def test_bad_input_is_refused_before_compiling(argv, message, capsys, monkeypatc
 def test_max_seconds_writes_a_marked_partial_folder(tiny_run, tmp_path):
     """A budget that ends at the first chunk: the folder says PARTIAL and holds that chunk's
     iterations, equal to the first iterations of the uninterrupted run."""
+    # In its own process, as the CLI runs: a second program run in this test process has
+    # hung inside XLA's CPU runtime, intermittently (2026-12-14, jax 0.10.2; not understood).
     out = tmp_path / "partial"
-    assert sweep.main(["outer_lr", "--preset", "tiny", "--out", str(out), "--progress", "4",
-                       "--max-seconds", "1e-6"]) == 0
+    subprocess.run([sys.executable, "-m", "experiments.sweep", "outer_lr", "--preset", "tiny", "--out", str(out),
+                    "--progress", "4", "--max-seconds", "1e-6"], check=True, timeout=600,
+                   cwd=Path(__file__).parent.parent, capture_output=True)
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["complete"] is False
     assert cfg["partial"] == {"planned_iterations": 8, "iterations": 2, "planned_runs": 6, "runs": 6,
