@@ -14,8 +14,15 @@ from experiments.report import load_run_folder
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep") / "run"
-    assert sweep.main(["outer_lr", "--preset", "tiny", "--out", str(out), "--progress", "2"]) == 0
+    _cli(["outer_lr", "--preset", "tiny", "--out", str(out), "--progress", "2"])
     return out
+
+
+def _cli(argv):
+    """The CLI in its own process, as it is used: a second program run inside the test process
+    has hung in XLA's CPU runtime, intermittently (2026-12-14, jax 0.10.2; not understood)."""
+    subprocess.run([sys.executable, "-m", "experiments.sweep", *argv], check=True, timeout=600,
+                   cwd=Path(__file__).parent.parent, capture_output=True)
 
 
 def test_run_folder_has_every_file(tiny_run):
@@ -79,12 +86,8 @@ def test_bad_input_is_refused_before_compiling(argv, message, capsys, monkeypatc
 def test_max_seconds_writes_a_marked_partial_folder(tiny_run, tmp_path):
     """A budget that ends at the first chunk: the folder says PARTIAL and holds that chunk's
     iterations, equal to the first iterations of the uninterrupted run."""
-    # In its own process, as the CLI runs: a second program run in this test process has
-    # hung inside XLA's CPU runtime, intermittently (2026-12-14, jax 0.10.2; not understood).
     out = tmp_path / "partial"
-    subprocess.run([sys.executable, "-m", "experiments.sweep", "outer_lr", "--preset", "tiny", "--out", str(out),
-                    "--progress", "4", "--max-seconds", "1e-6"], check=True, timeout=600,
-                   cwd=Path(__file__).parent.parent, capture_output=True)
+    _cli(["outer_lr", "--preset", "tiny", "--out", str(out), "--progress", "4", "--max-seconds", "1e-6"])
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["complete"] is False
     assert cfg["partial"] == {"planned_iterations": 8, "iterations": 2, "planned_runs": 6, "runs": 6,
