@@ -270,6 +270,9 @@ def main(argv=None) -> int:
     if not args.sweep:
         print("name a sweep, or --list to see them:\n" + _listing(), file=sys.stderr)
         return 2
+    if args.max_seconds is not None and args.max_seconds <= 0:
+        print(f"error: --max-seconds must be > 0, got {args.max_seconds}", file=sys.stderr)
+        return 2
     try:
         p = plan(args.sweep, args.preset, args.env, args.seeds, args.steps, args.grid,
                  parse_overrides(args.set, "set"), parse_overrides(args.config, "config"))
@@ -283,9 +286,6 @@ def main(argv=None) -> int:
         return 2
 
     import jax
-    if args.max_seconds is not None and args.max_seconds <= 0:
-        print(f"error: --max-seconds must be > 0, got {args.max_seconds}", file=sys.stderr)
-        return 2
     runs, metrics, timings, states, partial = run_plan(p, args.progress, max_seconds=args.max_seconds)
     title = f"{p.sweep.name} ({p.preset_name})"
     if partial:

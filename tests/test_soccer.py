@@ -135,7 +135,7 @@ def test_goal_terminates_with_the_bonus(walker, rollout):
 def test_random_rollout_is_finite(rollout):
     first, (obs, reward, term, trunc, info) = rollout
     assert np.isfinite(obs).all() and np.isfinite(reward).all()
-    leaves = [np.asarray(v) for v in jax.tree.leaves(info)]  # next_start's physics too
+    leaves = [np.asarray(v) for v in jax.tree.leaves(info)]  # nested info dicts too
     assert all(np.isfinite(v).all() for v in leaves if np.issubdtype(v.dtype, np.floating))
     assert not np.any((term > 0) & (trunc > 0))
     assert term[:, 2].sum() >= 1, "random actions make the walker fall within 100 steps"
