@@ -14,9 +14,29 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.custom_batching import sequential_vmap
 
 POLICY_PARTS = ("shared", "actor")  # what the policy's optimizer and KL early stopping act on
 VALUE_PARTS = ("critic",)
+
+
+def orthogonal(gain):
+    """flax's orthogonal initializer, computed one matrix at a time when vmapped.
+
+    Under `vmap` (over seeds and hyperparameters) flax's QR becomes one batched LAPACK call.
+    On the CPU, jaxlib 0.10's LAPACK kernels split a batch over XLA's intra-op thread pool and
+    block a pool thread until the pieces finish; when as many QRs as the pool has threads run
+    at once (the layers' inits are independent), every thread waits and the program never
+    finishes (seen on a 2-core CI machine, 2026-12-14). `sequential_vmap` keeps each QR's
+    batch at 1, which the kernel runs inline. Init runs once per run, so the loop costs nothing
+    that matters.
+    """
+    init = nn.initializers.orthogonal(gain)
+
+    def kernel_init(key, shape, dtype=jnp.float32):
+        return sequential_vmap(lambda k: init(k, shape, dtype))(key)
+
+    return kernel_init
 
 
 class MLP(nn.Module):
@@ -29,7 +49,7 @@ class MLP(nn.Module):
     orthogonal: bool
 
     def _init(self, gain):
-        return nn.initializers.orthogonal(gain) if self.orthogonal else nn.initializers.lecun_normal()
+        return orthogonal(gain) if self.orthogonal else nn.initializers.lecun_normal()
 
     @nn.compact
     def __call__(self, x, tanh):

@@ -9,6 +9,10 @@ serves as the runs done alone, and the inner-update cases are one vmapped `inner
 from __future__ import annotations
 
 import dataclasses
+import re
+import subprocess
+import sys
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -453,6 +457,40 @@ def test_ortho_init_switch():
         for path, leaf in jax.tree_util.tree_leaves_with_path(tree):
             if "bias" in jax.tree_util.keystr(path):
                 np.testing.assert_array_equal(leaf, 0.0)
+
+
+def test_vmapped_init_equals_each_run_alone_with_unbatched_qr():
+    """vmap over runs gives each run's own init, and lowers every LAPACK call with batch 1:
+    a batched QR is what deadlocked XLA's CPU pool under jaxlib 0.10 (see networks.orthogonal)."""
+    nets = Networks((16, 8), 2, False, shared=False)
+    obs = jnp.zeros((3,), jnp.float32)
+    keys = jax.random.split(jax.random.key(7), 3)
+    hps = stack([HParams.make(ortho_init=v) for v in (1.0, 0.0, 1.0)])
+    init = jax.vmap(lambda k, hp: nets.init(k, obs, hp))
+    batched = jax.jit(init)(keys, hps)
+    for i in range(3):
+        alone = jax.jit(lambda k, hp: nets.init(k, obs, hp))(keys[i], jax.tree.map(lambda x: x[i], hps))
+        jax.tree.map(lambda b, a: np.testing.assert_array_equal(b[i], a), batched, alone)
+    text = jax.jit(init).lower(keys, hps).as_text()
+    lapack = re.findall(r"custom_call @(lapack_\w+).*?num_batch_dims = \"(\d+)\"", text)
+    assert {name for name, _ in lapack} >= {"lapack_sgeqrf_ffi", "lapack_sorgqr_ffi"} or \
+        jax.default_backend() != "cpu", lapack
+    assert all(n == "0" for _, n in lapack), lapack
+
+
+def test_many_vmapped_orthogonal_inits_finish(tmp_path):
+    """Eight independent vmapped QRs in one program: with flax's initializer this never finished
+    on a 2-core CPU under jaxlib 0.10.2 (4/4 runs stopped at 45 s, every pool thread waiting);
+    with networks.orthogonal it does (4/4, 9 s for 10 programs). Own process, so a hang is a
+    timeout here rather than a stuck suite."""
+    script = tmp_path / "qr.py"
+    script.write_text(
+        "import jax\nfrom ppo_jax.networks import orthogonal\n"
+        "inits = [orthogonal(1.0 + 0.1 * i) for i in range(8)]\n"
+        "f = jax.jit(jax.vmap(lambda k: [g(jax.random.fold_in(k, i), (64, 64)) for i, g in enumerate(inits)]))\n"
+        "print(float(jax.block_until_ready(f(jax.random.split(jax.random.key(0), 6)))[0].sum()))\n")
+    subprocess.run([sys.executable, str(script)], check=True, timeout=120, capture_output=True,
+                   cwd=Path(__file__).parent.parent)
 
 
 # ---------------------------------------------------------------------------------------

@@ -19,8 +19,8 @@ def tiny_run(tmp_path_factory):
 
 
 def _cli(argv):
-    """The CLI in its own process, as it is used: a second program run inside the test process
-    has hung in XLA's CPU runtime, intermittently (2026-12-14, jax 0.10.2; not understood)."""
+    """The CLI in its own process, as it is used (a deadlock there, see networks.orthogonal,
+    then stops at the timeout instead of holding up the suite)."""
     subprocess.run([sys.executable, "-m", "experiments.sweep", *argv], check=True, timeout=600,
                    cwd=Path(__file__).parent.parent, capture_output=True)
 
