@@ -21,3 +21,11 @@ def test_env_throughput_row(wrapped):
     assert row["env"] == "inverted_pendulum" and row["wrapped"] is wrapped and row["num_envs"] == 4
     assert math.isfinite(row["env_steps_per_s"]) and row["env_steps_per_s"] > 0
     assert row["env_steps_per_s"] == pytest.approx(4 * 3 / row["best_run_s"])
+
+
+def test_vmapped_orthogonal_inits_finish(capsys):
+    """Eight independent vmapped QRs per program, in a child process: flax's initializer never
+    finished on the 2-core CPU under jaxlib 0.10.2 (`benchmarks/lapack_deadlock.py flax`: 0/10
+    programs in 45 s, 4 of 4 tries); ppo_jax's must (10/10 in 9 s there)."""
+    assert _load("lapack_deadlock").main(["ppo_jax", "--programs", "2", "--timeout", "150"]) == 0
+    assert "2/2 programs finished" in capsys.readouterr().out

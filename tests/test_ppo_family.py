@@ -10,9 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import re
-import subprocess
-import sys
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -476,21 +473,6 @@ def test_vmapped_init_equals_each_run_alone_with_unbatched_qr():
     assert {name for name, _ in lapack} >= {"lapack_sgeqrf_ffi", "lapack_sorgqr_ffi"} or \
         jax.default_backend() != "cpu", lapack
     assert all(n == "0" for _, n in lapack), lapack
-
-
-def test_many_vmapped_orthogonal_inits_finish(tmp_path):
-    """Eight independent vmapped QRs in one program: with flax's initializer this never finished
-    on a 2-core CPU under jaxlib 0.10.2 (4/4 runs stopped at 45 s, every pool thread waiting);
-    with networks.orthogonal it does (4/4, 9 s for 10 programs). Own process, so a hang is a
-    timeout here rather than a stuck suite."""
-    script = tmp_path / "qr.py"
-    script.write_text(
-        "import jax\nfrom ppo_jax.networks import orthogonal\n"
-        "inits = [orthogonal(1.0 + 0.1 * i) for i in range(8)]\n"
-        "f = jax.jit(jax.vmap(lambda k: [g(jax.random.fold_in(k, i), (64, 64)) for i, g in enumerate(inits)]))\n"
-        "print(float(jax.block_until_ready(f(jax.random.split(jax.random.key(0), 6)))[0].sum()))\n")
-    subprocess.run([sys.executable, str(script)], check=True, timeout=120, capture_output=True,
-                   cwd=Path(__file__).parent.parent)
 
 
 # ---------------------------------------------------------------------------------------
