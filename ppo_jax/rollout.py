@@ -14,9 +14,11 @@ def rollout(env, policy_fn, env_state, returns, key, num_steps: int, gamma):
     policy_fn: raw obs [B, obs_size] -> distribution parameters. returns: float32 [B], each
     env's running discounted return (for reward scaling), reset at episode ends.
     Returns ((env_state, returns), Transition [T, B]). The policy's unclipped sample is
-    stored; the physics gets it clipped to the action range.
+    stored; the physics gets it clipped to the action range. `env` is an `EpisodeWrapper`:
+    each env's next episode start is redrawn once here (`refresh`), not at every step.
     """
     step_env = jax.vmap(env.step)
+    env_state = jax.vmap(env.refresh)(env_state)
 
     def one_step(carry, step_key):
         env_state, returns = carry

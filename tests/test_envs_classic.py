@@ -117,19 +117,37 @@ def test_truncation_at_the_time_limit():
     assert [float(s.info["done_return"]) for s in states] == [0, 0, 0, 0, 5, 0, 0]
     assert [float(s.info["done_length"]) for s in states] == [0, 0, 0, 0, 5, 0, 0]
 
-    # final_obs is where step 5 really went; obs is a fresh start drawn from the reset key
+    # final_obs is where step 5 really went; obs is the next start that reset drew
     task = classic.CartPole()
     reached = task.step(states[3].replace(info={}), 0)
     # jitted and eager float32 physics may differ in the last bit
     np.testing.assert_allclose(states[4].info["final_obs"], reached.obs, rtol=1e-6, atol=1e-7)
-    reset_key = jax.random.split(states[3].key)[1]
-    np.testing.assert_array_equal(states[4].obs, task.reset(reset_key).obs)
+    next_key = jax.random.split(jax.random.key(1), 3)[1]
+    np.testing.assert_array_equal(states[4].obs, task.reset(next_key).obs)
+    np.testing.assert_array_equal(states[4].obs, start.info["next_start"]["obs"])
     assert not np.allclose(states[4].obs, reached.obs) and not np.allclose(states[4].obs, start.obs)
     assert np.all(np.abs(np.asarray(states[4].obs)) <= 0.05)
     # the new episode goes on from the fresh state, not from the truncated one
-    np.testing.assert_allclose(states[5].obs, task.step(task.reset(reset_key), 1).obs, rtol=1e-6)
+    np.testing.assert_allclose(states[5].obs, task.step(task.reset(next_key), 1).obs, rtol=1e-6)
     # elsewhere final_obs is the observation itself
     np.testing.assert_array_equal(states[2].info["final_obs"], states[2].obs)
+
+
+def test_refresh_redraws_the_next_start_only():
+    """refresh: a new next start from the state's key; the running episode is untouched, and
+    the next episode starts from the new draw."""
+    env = envs.make("cartpole", max_episode_steps=2)
+    s = env.step(env.reset(jax.random.key(6)), 0)
+    r = env.refresh(s)
+    np.testing.assert_array_equal(r.obs, s.obs)
+    np.testing.assert_array_equal(r.inner, s.inner)
+    assert float(r.info["episode_length"]) == 1
+    drawn = classic.CartPole().reset(jax.random.split(s.key)[1]).obs
+    np.testing.assert_array_equal(r.info["next_start"]["obs"], drawn)
+    assert not np.allclose(drawn, s.info["next_start"]["obs"])
+    t = env.step(r, 0)
+    assert float(t.truncation) == 1
+    np.testing.assert_array_equal(t.obs, drawn)
 
 
 def test_termination_is_not_also_truncation():
