@@ -6,7 +6,8 @@
 TASK: registry names (default: every Gymnasium-faithful MJX task); `brax_ant`, `brax_hopper`,
 `brax_humanoid` (Brax's own MJX envs) may be added to compare with Brax's anchor figures.
 Each task: `jax.vmap` over N envs of its step (the task alone; with --wrapped, through
-EpisodeWrapper's time limit and auto-reset), actions uniform in the control range, a jitted
+EpisodeWrapper's time limit and auto-reset, with one `refresh` per scan as a rollout does),
+actions uniform in the control range, a jitted
 `lax.scan` of --steps steps; the first call (compile + one run) is timed apart, then the
 best of --repeats runs. The Gymnasium-faithful tasks keep their XML's solver settings
 (Newton, up to 100 iterations, 50 line-search steps); `--opt iterations=1 --opt
@@ -65,6 +66,8 @@ def throughput(name: str, num_envs: int, steps: int, repeats: int, wrapped: bool
         def body(s, k):
             action = jax.random.uniform(k, (num_envs, low.shape[0]), minval=low, maxval=high)
             return step(s, action), None
+        if wrapped:  # the next episodes' starts, redrawn once per roll as a rollout does
+            state = jax.vmap(task.refresh)(state)
         return jax.lax.scan(body, state, jax.random.split(key, steps))[0]
 
     t = time.perf_counter()

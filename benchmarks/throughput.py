@@ -4,7 +4,7 @@
 
 raw:   env steps/s of Brax's MJX env stepped with random actions (4096 envs, lax.scan of 100
        steps, best of 3), as in the Brax anchor, and the same through ppo_jax's EpisodeWrapper
-       (time limit and auto-reset), to show what the wrapper costs.
+       (time limit, auto-reset, one `refresh` per 100 steps), to show what the wrapper costs.
 train: one ppo_jax run at Brax PPO's anchor config (4096 envs; a 327,680-step batch per
        iteration as Brax's 16 unrolls × 4096 envs × 5 steps; 32 minibatches; 4 epochs for
        Ant, 8 for Humanoid; γ 0.97): wall-clock to the end including compile, and the
@@ -56,6 +56,8 @@ def raw_physics(name: str, num_envs: int, steps: int = 100, wrapped: bool = Fals
     def roll(state, key):
         def body(s, k):
             return step(s, jax.random.uniform(k, (num_envs, size), minval=-1, maxval=1)), None
+        if wrapped:  # the next episodes' starts, redrawn once per roll as a rollout does
+            state = jax.vmap(env.refresh)(state)
         return jax.lax.scan(body, state, jax.random.split(key, steps))[0]
 
     t = time.perf_counter()
