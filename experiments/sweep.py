@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime
+import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -262,6 +264,27 @@ def _extra(report, states):
     return extra
 
 
+def lapack_warning(env_names, backend: str, jax_version: str) -> str | None:
+    """A warning for MJX tasks on the CPU under jaxlib 0.10.0–0.11.1, else None.
+
+    Those versions split a batched LAPACK call (MJX's Cholesky factor and solves of the mass
+    matrix) over XLA's CPU thread pool and block a pool thread until the pieces finish; when as
+    many such calls run at once as the pool has threads, the program stops for good (seen once:
+    Humanoid, 512 envs, 2 CPUs). jax's commit 859992407d (2026-07-21) removed that path from
+    open-source builds; releases up to 0.11.0 still have it. ppo_jax's own init avoids it
+    (networks.orthogonal); a larger pool (PJRT_NPROC) makes every thread waiting at once less likely.
+    """
+    version = tuple(int(x) for x in re.findall(r"\d+", jax_version)[:3])
+    if backend != "cpu" or not ((0, 10, 0) <= version < (0, 11, 2)) or "PJRT_NPROC" in os.environ:
+        return None
+    mjx = [e for e in env_names if envs.backend(e) == "mjx"]
+    if not mjx:
+        return None
+    return (f"warning: {', '.join(mjx)} on the CPU with jax {jax_version}: batched LAPACK calls in MJX "
+            f"can deadlock XLA's CPU thread pool in this jax version (a run that stops using CPU "
+            f"and never prints again). Upgrade jax, or run with PJRT_NPROC=16 (a larger pool).")
+
+
 def main(argv=None) -> int:
     args = _parse(sys.argv[1:] if argv is None else argv)
     if args.list:
@@ -286,6 +309,9 @@ def main(argv=None) -> int:
         return 2
 
     import jax
+    note = lapack_warning(p.envs, jax.default_backend(), jax.__version__)
+    if note:
+        print(note, file=sys.stderr)
     runs, metrics, timings, states, partial = run_plan(p, args.progress, max_seconds=args.max_seconds)
     title = f"{p.sweep.name} ({p.preset_name})"
     if partial:

@@ -117,3 +117,14 @@ def test_grid_has_fifteen_points():
 def test_chunk_size_divides_the_iterations(total, wanted, size):
     """One chunk length (one compile): the largest divisor of total not above ⌈total/wanted⌉."""
     assert sweep.chunk_size(total, wanted) == size and total % size == 0
+
+
+def test_lapack_warning_only_for_mjx_on_an_affected_cpu_jax(monkeypatch):
+    monkeypatch.delenv("PJRT_NPROC", raising=False)
+    assert "hopper" in sweep.lapack_warning(["cartpole", "hopper"], "cpu", "0.10.2")
+    assert sweep.lapack_warning(["cartpole"], "cpu", "0.10.2") is None
+    assert sweep.lapack_warning(["hopper"], "gpu", "0.10.2") is None
+    assert sweep.lapack_warning(["hopper"], "cpu", "0.11.2") is None
+    assert sweep.lapack_warning(["hopper"], "cpu", "0.9.0") is None
+    monkeypatch.setenv("PJRT_NPROC", "16")
+    assert sweep.lapack_warning(["hopper"], "cpu", "0.10.2") is None
