@@ -32,6 +32,7 @@ import mujoco
 import numpy as np
 
 import envs
+from experiments.report import write_atomic
 
 FAITHFUL = ["reacher", "pusher", "thrower", "striker", "inverted_pendulum", "inverted_double_pendulum",
             "halfcheetah", "hopper", "swimmer", "walker2d", "ant", "humanoid"]
@@ -127,7 +128,7 @@ def main(argv=None):
               "jax": jax.__version__, "mujoco": mujoco.__version__, "args": vars(args), "results": rows}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "env_throughput.json").write_text(json.dumps(result, indent=2))
+    write_atomic(out / "env_throughput.json", json.dumps(result, indent=2))
     print(f"wrote {out / 'env_throughput.json'}")
 
 

@@ -26,6 +26,7 @@ import jax
 import numpy as np
 
 import envs
+from experiments.report import write_atomic
 from ppo_jax import Config, HParams, make_trainer, stack
 
 BRAX_CONFIGS = {  # Brax anchor config, as ppo_jax Config/HParams (see the module docstring)
@@ -143,10 +144,8 @@ def main():
     md = [f"# ppo_jax throughput on {result['device_kind']} ({result['date']}, jax {jax.__version__})\n"]
 
     def save():
-        tmp = out / "throughput.json.tmp"
-        tmp.write_text(json.dumps(result, indent=1))
-        os.replace(tmp, out / "throughput.json")
-        (out / "throughput.md").write_text("\n".join(md))
+        write_atomic(out / "throughput.json", json.dumps(result, indent=1))
+        write_atomic(out / "throughput.md", "\n".join(md))
 
     train_envs = a.train_envs.split(",")
     if "raw" in parts:

@@ -343,6 +343,15 @@ def _write_plots(folder: Path, title, metrics, groups, diverged):
     fig.savefig(folder / "plot_overview.png", dpi=110)
 
 
+def write_atomic(path: Path, text: str) -> None:
+    """Write `text` to a temporary file beside `path`, then rename it over `path`: a crash
+    leaves either the old file or the new one, never a half-written one."""
+    path = Path(path)
+    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
 def _fsync_tree(folder: Path):
     for path in folder.iterdir():
         if path.is_dir():

@@ -38,6 +38,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from experiments.report import write_atomic
 from ppo_jax import Config, HParams, make_trainer
 
 ENVS = ("soccer_walker2d", "soccer_humanoid")
@@ -109,13 +110,6 @@ def _summary(stats) -> dict:
     return out
 
 
-def _write(path: Path, text: str):
-    """Write via a temporary file and rename, so that a crash leaves no half-written result."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-
-
 def main(argv=None):
     args = _parse(argv)
     t0 = time.perf_counter()
@@ -163,7 +157,7 @@ def main(argv=None):
     }
     out = Path(args.out or ("runs/soccer_check" if args.env == ENVS[0] else "runs/soccer_check_humanoid"))
     out.mkdir(parents=True, exist_ok=True)
-    _write(out / "result.json", json.dumps(record, indent=2))
+    write_atomic(out / "result.json", json.dumps(record, indent=2))
     rows = ["| policy | ball brought nearer the goal (m / episode) | goal rate | fell | length | return |",
             "|---|---|---|---|---|---|"]
     for name, r in results.items():
@@ -176,7 +170,7 @@ def main(argv=None):
           f"policy, the same starts for each; mean ± standard error.", "", *rows, "",
           f"Trained − random, paired per start: {paired.mean():.3f} ± "
           f"{paired.std(ddof=1) / np.sqrt(len(paired)):.3f} m.", ""]
-    _write(out / "result.md", "\n".join(md))
+    write_atomic(out / "result.md", "\n".join(md))
     print("\n".join(md))
 
 

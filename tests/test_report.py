@@ -185,3 +185,11 @@ def test_bad_inputs_named_before_writing(tmp_path):
     with pytest.raises(ValueError, match="lacks keys"):
         report.write_run_folder(tmp_path / "c", {}, runs, metrics, ["gamma"])
     assert list(tmp_path.iterdir()) == []
+
+
+def test_write_atomic_replaces_whole_and_leaves_no_temporary(tmp_path):
+    path = tmp_path / "result.json"
+    report.write_atomic(path, "old")
+    report.write_atomic(path, "new text")
+    assert path.read_text() == "new text"
+    assert [p.name for p in tmp_path.iterdir()] == ["result.json"]
