@@ -70,29 +70,40 @@ def raw_physics(name: str, num_envs: int, steps: int = 100, wrapped: bool = Fals
             "env_steps_per_s": num_envs * steps / best}
 
 
+def _two_chunks(trainer, keys, hp, chunk: int, vmapped: bool):
+    """Init, compile `run` for `chunk` iterations, then run it twice (state carried over).
+
+    Returns (metrics of the second chunk, compile_s, wall_s from init to the end, second_s):
+    the second chunk is the steady state (no compile, no first-run costs).
+    """
+    init, run = trainer.init, trainer.run
+    if vmapped:
+        init, run = jax.vmap(init), jax.vmap(run, in_axes=(0, 0, None))
+    t0 = time.perf_counter()
+    state = jax.jit(init)(keys, hp)
+    compiled = jax.jit(run, static_argnums=2, donate_argnums=0).lower(state, hp, chunk).compile()
+    compile_s = time.perf_counter() - t0
+    state, m = compiled(state, hp)
+    jax.block_until_ready(m)
+    t1 = time.perf_counter()
+    state, m = compiled(state, hp)
+    jax.block_until_ready(m)
+    t2 = time.perf_counter()
+    return m, compile_s, t2 - t0, t2 - t1
+
+
 def train_run(name: str, total_steps: int) -> dict:
     """One run at Brax's config; the run is split in two equal chunks of iterations."""
     cfg_kw, hp_kw = BRAX_CONFIGS[name]
     cfg = Config(env=name, total_env_steps=total_steps, **cfg_kw)
     iters = cfg.num_iterations + cfg.num_iterations % 2
     cfg = cfg.replace(total_env_steps=iters * cfg.batch_size)
-    hp = HParams.make(**hp_kw)
-    t0 = time.perf_counter()
-    trainer = make_trainer(cfg)
-    run = jax.jit(trainer.run, static_argnums=2, donate_argnums=0)
-    state = jax.jit(trainer.init)(jax.random.key(0), hp)
-    compiled = run.lower(state, hp, iters // 2).compile()
-    compile_s = time.perf_counter() - t0
-    state, m1 = compiled(state, hp)
-    jax.block_until_ready(m1)
-    t1 = time.perf_counter()
-    state, m2 = compiled(state, hp)
-    jax.block_until_ready(m2)
-    t2 = time.perf_counter()
-    ret = np.asarray(m2["episode_return"])
+    m, compile_s, wall_s, second_s = _two_chunks(make_trainer(cfg), jax.random.key(0),
+                                                 HParams.make(**hp_kw), iters // 2, vmapped=False)
+    ret = np.asarray(m["episode_return"])
     return {"env": name, "total_env_steps": cfg.total_env_steps, "iterations": iters,
-            "batch": cfg.batch_size, "compile_s": compile_s, "wall_s": t2 - t0,
-            "steady_env_steps_per_s": (iters // 2) * cfg.batch_size / (t2 - t1),
+            "batch": cfg.batch_size, "compile_s": compile_s, "wall_s": wall_s,
+            "steady_env_steps_per_s": (iters // 2) * cfg.batch_size / second_s,
             "final_return": float(np.nanmean(ret[-5:])), "config": cfg_kw, "hparams": hp_kw}
 
 
@@ -100,22 +111,11 @@ def sweep_run(name: str, runs: int, iterations: int = 10) -> dict:
     """R vmapped classic-config runs; steady state = the second of two chunks of iterations."""
     cfg = Config(env=name, num_envs=64, num_steps=32, num_minibatches=32, num_epochs=10,
                  total_env_steps=2 * iterations * 2048)
-    trainer = make_trainer(cfg)
-    hp = stack([HParams.make()] * runs)
     keys = jax.random.split(jax.random.key(0), runs)
-    t0 = time.perf_counter()
-    run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None)), static_argnums=2, donate_argnums=0)
-    state = jax.jit(jax.vmap(trainer.init))(keys, hp)
-    compiled = run.lower(state, hp, iterations).compile()
-    compile_s = time.perf_counter() - t0
-    state, m = compiled(state, hp)
-    jax.block_until_ready(m)
-    t1 = time.perf_counter()
-    state, m = compiled(state, hp)
-    jax.block_until_ready(m)
-    dt = time.perf_counter() - t1
+    _, compile_s, _, second_s = _two_chunks(make_trainer(cfg), keys, stack([HParams.make()] * runs),
+                                            iterations, vmapped=True)
     return {"env": name, "runs": runs, "total_envs": runs * 64, "compile_s": compile_s,
-            "env_steps_per_s": runs * iterations * cfg.batch_size / dt}
+            "env_steps_per_s": runs * iterations * cfg.batch_size / second_s}
 
 
 def _table(rows, cols):

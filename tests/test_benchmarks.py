@@ -29,3 +29,9 @@ def test_vmapped_orthogonal_inits_finish(capsys):
     programs in 45 s, 4 of 4 tries); ppo_jax's must (10/10 in 9 s there)."""
     assert _load("lapack_deadlock").main(["ppo_jax", "--programs", "2", "--timeout", "150"]) == 0
     assert "2/2 programs finished" in capsys.readouterr().out
+
+
+def test_sweep_run_row():
+    row = _load("throughput").sweep_run("cartpole", runs=2, iterations=1)
+    assert row["runs"] == 2 and row["total_envs"] == 128
+    assert row["compile_s"] > 0 and math.isfinite(row["env_steps_per_s"]) and row["env_steps_per_s"] > 0
