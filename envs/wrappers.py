@@ -9,6 +9,7 @@ from envs.core import Env, EnvState
 
 STAT_KEYS = ("final_obs", "episode_return", "episode_length", "done_return", "done_length")
 NEXT_START = "next_start"  # info key: the state the next episode starts from (obs, inner, info)
+_OWN_KEYS = (*STAT_KEYS, NEXT_START)  # the wrapper's info keys, hidden from the task's step
 
 
 def _where(cond, a, b):
@@ -67,7 +68,7 @@ class EpisodeWrapper:
         return state.replace(info={**state.info, NEXT_START: self._start(next_key)}, key=key)
 
     def step(self, state: EnvState, action: jax.Array) -> EnvState:
-        task_info = {k: v for k, v in state.info.items() if k not in STAT_KEYS and k != NEXT_START}
+        task_info = {k: v for k, v in state.info.items() if k not in _OWN_KEYS}
         s = self.env.step(state.replace(info=task_info), action)
         ret = state.info["episode_return"] + s.reward
         length = state.info["episode_length"] + 1.0

@@ -465,8 +465,9 @@ def test_vmapped_init_equals_each_run_alone_with_unbatched_qr():
     hps = stack([HParams.make(ortho_init=v) for v in (1.0, 0.0, 1.0)])
     init = jax.vmap(lambda k, hp: nets.init(k, obs, hp))
     batched = jax.jit(init)(keys, hps)
+    init_one = jax.jit(lambda k, hp: nets.init(k, obs, hp))
     for i in range(3):
-        alone = jax.jit(lambda k, hp: nets.init(k, obs, hp))(keys[i], jax.tree.map(lambda x: x[i], hps))
+        alone = init_one(keys[i], jax.tree.map(lambda x: x[i], hps))
         jax.tree.map(lambda b, a: np.testing.assert_array_equal(b[i], a), batched, alone)
     text = jax.jit(init).lower(keys, hps).as_text()
     lapack = re.findall(r"custom_call @(lapack_\w+).*?num_batch_dims = \"(\d+)\"", text)

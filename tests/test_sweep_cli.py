@@ -19,8 +19,8 @@ def tiny_run(tmp_path_factory):
 
 
 def _cli(argv):
-    """The CLI in its own process, as it is used (a deadlock there, see networks.orthogonal,
-    then stops at the timeout instead of holding up the suite)."""
+    """The CLI in its own process, as it is used; a deadlock in it (see networks.orthogonal)
+    then fails this test at the timeout instead of holding up the suite."""
     subprocess.run([sys.executable, "-m", "experiments.sweep", *argv], check=True, timeout=600,
                    cwd=Path(__file__).parent.parent, capture_output=True)
 
