@@ -13,7 +13,8 @@ best of --repeats runs. The Gymnasium-faithful tasks keep their XML's solver set
 (Newton, up to 100 iterations, 50 line-search steps); `--opt iterations=1 --opt
 ls_iterations=4` sets MuJoCo options as Brax's Ant and Humanoid do, for a like-for-like
 comparison (the tasks are then no longer Gymnasium's; brax_* tasks ignore --opt). Prints a
-table; writes env_throughput.json to --out (default $OUT, else runs/).
+table; writes env_throughput.json to --out (default $OUT, else runs/) after each task,
+"complete": true once all are done.
 """
 from __future__ import annotations
 
@@ -117,17 +118,20 @@ def main(argv=None):
           f"best of {args.repeats}{', wrapped' if args.wrapped else ''}{f', options {options}' if options else ''}")
     print(f"{'task':<26}{'steps/s':>14}{'best run s':>12}{'compile+run s':>15}{'reset s':>10}")
     rows = []
+    result = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+              "device": f"{device.platform} {device.device_kind}", "host": platform.node(),
+              "jax": jax.__version__, "mujoco": mujoco.__version__, "args": vars(args),
+              "complete": False, "results": rows}
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
     for name in names:
         row = throughput(name, args.envs, args.steps, args.repeats, args.wrapped, options)
         rows.append(row)
         print(f"{name:<26}{row['env_steps_per_s']:>14,.0f}{row['best_run_s']:>12.3f}"
               f"{row['compile_and_first_run_s']:>15.1f}{row['reset_compile_s']:>10.1f}", flush=True)
-
-    result = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-              "device": f"{device.platform} {device.device_kind}", "host": platform.node(),
-              "jax": jax.__version__, "mujoco": mujoco.__version__, "args": vars(args), "results": rows}
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+        # after every task, so that a run stopped part-way keeps what it measured ("complete": false)
+        write_atomic(out / "env_throughput.json", json.dumps(result, indent=2))
+    result["complete"] = True
     write_atomic(out / "env_throughput.json", json.dumps(result, indent=2))
     print(f"wrote {out / 'env_throughput.json'}")
 

@@ -150,7 +150,8 @@ def main():
     train_envs = a.train_envs.split(",")
     if "raw" in parts:
         rows = []
-        for name in train_envs + [a.sweep_env]:
+        names = train_envs + ([a.sweep_env] if "sweep" in parts else [])
+        for name in dict.fromkeys(names):  # each env once, in order
             for wrapped in (False, True):
                 rows.append(raw_physics(name, a.raw_envs, wrapped=wrapped))
                 print("RAW", rows[-1], flush=True)
