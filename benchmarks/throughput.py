@@ -7,8 +7,11 @@ raw:   env steps/s of Brax's MJX env stepped with random actions (4096 envs, lax
        (time limit, auto-reset, one `refresh` per 100 steps), to show what the wrapper costs.
 train: one ppo_jax run at Brax PPO's anchor config (4096 envs; a 327,680-step batch per
        iteration as Brax's 16 unrolls × 4096 envs × 5 steps; 32 minibatches; 4 epochs for
-       Ant, 8 for Humanoid; γ 0.97): wall-clock to the end including compile, and the
-       steady-state rate of the second half of training.
+       Ant, 8 for Humanoid; γ 0.97; clip ε 0.3; constant lr; no gradient clipping; Brax's
+       network sizes, policy 4×32 and value 5×256, with tanh where Brax has SiLU; observation
+       normalization; rewards scaled by the running return std where Brax multiplies by 10):
+       wall-clock to the end including compile, and the steady-state rate of the second half
+       of training.
 sweep: the classic per-run config (64 envs × 32 steps, 10 epochs × 32 minibatches) vmapped
        over R runs; aggregate steady-state env steps/s against raw physics at R × 64 envs.
 Writes throughput.json and throughput.md to --out (default $OUT, else runs/benchmarks).
@@ -29,11 +32,13 @@ import envs
 from experiments.report import write_atomic
 from ppo_jax import Config, HParams, make_trainer, stack
 
+_BRAX_NETS = dict(hidden_sizes=(32,) * 4, critic_hidden_sizes=(256,) * 5)  # Brax PPO's defaults
+_BRAX_HP = dict(gamma=0.97, clip_eps=0.3, anneal_lr=0.0, clip_grad=0.0, norm_obs=1.0, scale_reward=1.0)
 BRAX_CONFIGS = {  # Brax anchor config, as ppo_jax Config/HParams (see the module docstring)
-    "brax_ant": (dict(num_envs=4096, num_steps=80, num_minibatches=32, num_epochs=4),
-                 dict(gamma=0.97, ent_coef=1e-2, norm_obs=1.0)),
-    "brax_humanoid": (dict(num_envs=4096, num_steps=80, num_minibatches=32, num_epochs=8),
-                      dict(gamma=0.97, ent_coef=1e-3, norm_obs=1.0)),
+    "brax_ant": (dict(num_envs=4096, num_steps=80, num_minibatches=32, num_epochs=4, **_BRAX_NETS),
+                 dict(ent_coef=1e-2, **_BRAX_HP)),
+    "brax_humanoid": (dict(num_envs=4096, num_steps=80, num_minibatches=32, num_epochs=8, **_BRAX_NETS),
+                      dict(ent_coef=1e-3, **_BRAX_HP)),
 }
 
 

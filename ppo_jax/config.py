@@ -31,6 +31,7 @@ class Config:
     num_epochs: int = 10  # the largest epoch budget; HParams.epochs masks down to K
     total_env_steps: int = 1_000_000
     hidden_sizes: tuple[int, ...] = (64, 64)
+    critic_hidden_sizes: tuple[int, ...] | None = None  # None: hidden_sizes (separate networks only)
     shared_network: bool = False  # one torso with policy and value heads
     max_episode_steps: int | None = None  # None: the task's own limit
     outer_schedule: str = "exponential"  # sigma_k; exponential with decay 1 is constant
@@ -72,6 +73,13 @@ class Config:
                              f"({self.batch_size} env steps)")
         if not self.hidden_sizes or any(int(h) < 1 for h in self.hidden_sizes):
             raise ValueError(f"Config.hidden_sizes must be positive widths, got {self.hidden_sizes!r}")
+        if self.critic_hidden_sizes is not None:
+            if not self.critic_hidden_sizes or any(int(h) < 1 for h in self.critic_hidden_sizes):
+                raise ValueError("Config.critic_hidden_sizes must be positive widths or None, got "
+                                 f"{self.critic_hidden_sizes!r}")
+            if self.shared_network:
+                raise ValueError("Config.critic_hidden_sizes needs separate networks; with "
+                                 "shared_network=True the critic is a head on the shared torso")
         for name, allowed in (("outer_schedule", OUTER_SCHEDULES), ("outer_params", OUTER_PARAMS),
                               ("kl_estimator", KL_ESTIMATORS)):
             if getattr(self, name) not in allowed:

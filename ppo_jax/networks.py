@@ -68,7 +68,8 @@ class Networks:
     state-independent vector.
     """
 
-    def __init__(self, hidden_sizes, action_size: int, discrete: bool, shared: bool):
+    def __init__(self, hidden_sizes, action_size: int, discrete: bool, shared: bool,
+                 critic_hidden_sizes=None):
         self.discrete, self.shared, self.action_size = discrete, shared, action_size
         self._nets = {}
         for ortho in (True, False):
@@ -79,7 +80,7 @@ class Networks:
             else:
                 torso = None
                 actor = MLP(hidden_sizes, action_size, 0.01, ortho)
-                critic = MLP(hidden_sizes, 1, 1.0, ortho)
+                critic = MLP(critic_hidden_sizes or hidden_sizes, 1, 1.0, ortho)
             self._nets[ortho] = (torso, actor, critic)
 
     def init(self, key, obs, hp):

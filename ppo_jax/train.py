@@ -56,7 +56,8 @@ def make_trainer(config: Config) -> Trainer:
     """Build the pure training functions for `config` (validated here, before any compile)."""
     config.validate()
     env = envs.make(config.env, config.max_episode_steps)
-    nets = Networks(config.hidden_sizes, env.action_size, env.discrete, config.shared_network)
+    nets = Networks(config.hidden_sizes, env.action_size, env.discrete, config.shared_network,
+                    config.critic_hidden_sizes)
     loss_fn = inner.make_loss_fn(nets, config.kl_estimator)
     n_iter = config.num_iterations
 
