@@ -72,6 +72,8 @@ def test_unknown_choice_lists_the_allowed(field, value):
     (dict(num_steps=2.5), r"num_steps must be a positive integer, got 2\.5"),
     (dict(total_env_steps=100), r"total_env_steps=100 is less than one batch \(2048"),
     (dict(hidden_sizes=(64, 0)), r"hidden_sizes must be positive widths"),
+    (dict(critic_hidden_sizes=()), r"critic_hidden_sizes must be positive widths or None, got \(\)"),
+    (dict(critic_hidden_sizes=(8,), shared_network=True), r"critic_hidden_sizes needs separate networks"),
 ])
 def test_bad_sizes(changes, match):
     with pytest.raises(ValueError, match=match):

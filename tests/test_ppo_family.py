@@ -429,6 +429,22 @@ def test_activation_switch_against_numpy(discrete):
     assert not np.allclose(outs[0.0], outs[1.0])
 
 
+def test_critic_widths_apart_from_the_policy():
+    # Brax's layout: a narrow deep policy and a wide value network; the forward pass is the
+    # same NumPy MLP over each network's own layers.
+    nets = Networks((4, 4, 4), 2, False, shared=False, critic_hidden_sizes=(16, 16))
+    obs = jnp.asarray(np.random.default_rng(3).normal(0, 1, (8, 5)), jnp.float32)
+    hp = HParams.make()
+    params = nets.init(jax.random.key(0), obs[0], hp)
+    shapes = lambda part: [params[part]["params"][f"Dense_{i}"]["kernel"].shape
+                           for i in range(len(params[part]["params"]))]
+    assert shapes("actor") == [(5, 4), (4, 4), (4, 4), (4, 2)]
+    assert shapes("critic") == [(5, 16), (16, 16), (16, 1)]
+    np.testing.assert_allclose(nets.value(params, obs, hp),
+                               _np_mlp(params["critic"], np.asarray(obs, np.float64), np.tanh)[:, 0],
+                               rtol=1e-5, atol=2e-6)
+
+
 def test_ortho_init_switch():
     nets = Networks((16, 8), 2, True, shared=False)
     obs = jnp.zeros((4,), jnp.float32)
