@@ -1,8 +1,9 @@
 """The papers' own tables and figures for a sweep's run folder.
 
 `early_stop` (Sun et al., early stopping in PPO: Tables 1–2, Fig. 1), `kl_penalty` (the PPO
-paper's Table 1 normalized score) and `code_level` (the ten code-level optimizations switched
-off one at a time and on one at a time) each take (folder, runs, metrics) as
+paper's Table 1 normalized score), `code_level` (the ten code-level optimizations switched
+off one at a time and on one at a time) and `classic` (PPO at CleanRL's settings beside
+CleanRL's published returns) each take (folder, runs, metrics) as
 `report.write_run_folder` passes them, write CSV and PNG files into `folder` and return the
 markdown appended to summary.md. A run's result is its mean return over its last 50 episodes
 (`last_episodes_return`); runs that diverged (`report.divergence`) are left out of every
@@ -579,4 +580,79 @@ def _fig_code_level(path, variants, stats, d: _Runs):
     axes[0].set_yticks(y, variants, fontsize="small")
     fig.suptitle("Code-level optimizations: mean and 95% t-interval over seeds, diverged runs excluded",
                  fontsize="medium")
+    fig.savefig(path, dpi=110)
+
+
+# ---------------------------------------------------------------------------------------------
+# classic: PPO at CleanRL's settings against CleanRL's published returns
+
+# CleanRL ppo_continuous_action, Gymnasium v4 MuJoCo tasks, 1M steps, 3 seeds, mean ± std of the
+# final episodic return, as quoted in the project's anchors (shared/anchors/README.md).
+CLEANRL_1M: dict[str, tuple[float, float]] = {
+    "halfcheetah": (1443.0, 46.0), "walker2d": (2288.0, 572.0), "hopper": (2383.0, 272.0),
+    "inverted_pendulum": (963.0, 22.0), "humanoid": (716.0, 49.0), "pusher": (-40.0, 7.0),
+}
+
+
+def classic(folder: Path, runs: list[dict], metrics: dict[str, np.ndarray]) -> str:
+    """Final return per task beside CleanRL's published 1M-step figure, and its curve.
+
+    A run's final return is its mean over its last 50 finished episodes; per task: mean with a
+    95% Student-t interval, and mean ± std over non-diverged seeds (CleanRL's form). Writes
+    table_classic.csv and fig_classic.png (mean return over seeds with a min–max band, CleanRL's
+    mean ± std as a line and band at the steps it was measured at); returns the markdown.
+    """
+    folder = Path(folder)
+    d = _prepare(runs, metrics)
+    steps = np.asarray(metrics["env_steps"], dtype=float)
+    body, csv_rows = [], []
+    for e in d.envs:
+        vals = d.final[d.env == e]
+        mean, low, high, n = final_stats(vals)
+        ok = vals[np.isfinite(vals)]
+        std = float(ok.std(ddof=1)) if ok.size > 1 else np.nan
+        reached = float(np.nanmax(steps[d.env == e]))
+        ref = CLEANRL_1M.get(e)
+        body.append([e, str(n), _fmt(reached), _interval(mean, low, high),
+                     f"{_fmt(mean)} ± {_fmt(std)}" if np.isfinite(std) else _fmt(mean),
+                     f"{_fmt(ref[0])} ± {_fmt(ref[1])}" if ref else "—"])
+        csv_rows.append([e, str(n), _num(reached), *map(_num, (mean, low, high, std)),
+                         *(map(_num, ref) if ref else ("", ""))])
+    _write_csv(folder / "table_classic.csv", ["env", "n", "env_steps", "final_return", "ci_low",
+                                              "ci_high", "std", "cleanrl_1m_mean", "cleanrl_1m_std"],
+               csv_rows)
+    _fig_classic(folder / "fig_classic.png", metrics, d)
+    lines = ["## PPO at CleanRL's settings, beside CleanRL's published returns", "",
+             *_md_table(["task", "n seeds", "env steps per run", "final return [95% CI]",
+                         "mean ± std", "CleanRL, 1M steps (mean ± std, 3 seeds)"], body), "",
+             f"Final return: a run's mean over its last {LAST_EPISODES} finished training episodes "
+             "(stochastic policy). CleanRL's figures are for Gymnasium's v4 tasks and 1 env × "
+             "2048 steps per batch, as quoted in the project's anchors (`shared/anchors/README.md`); "
+             "these runs' tasks (the v5 versions in `envs/`) and batch shape are in config.json. "
+             "Files: `table_classic.csv`, `fig_classic.png`.", ""]
+    return "\n".join(lines + _diverged_lines(runs, d))
+
+
+def _fig_classic(path, metrics, d: _Runs):
+    fig = _figure(4.5 * len(d.envs) + 1, 3.8)
+    axes = fig.subplots(1, len(d.envs), squeeze=False)[0]
+    ret = forward_fill(metrics["episode_return"])
+    for ax, e in zip(axes, d.envs):
+        index = np.flatnonzero((d.env == e) & ~d.diverged)
+        x, y = _curve({"env_steps": metrics["env_steps"], "episode_return": ret}, "episode_return", index)
+        ax.plot(x, y, color="C0", label=f"ppo_jax, mean of {index.size} seeds")
+        if index.size > 1:
+            r = ret[index]
+            ok = np.isfinite(r)
+            lo = np.where(ok.any(axis=0), np.where(ok, r, np.inf).min(axis=0), np.nan)
+            hi = np.where(ok.any(axis=0), np.where(ok, r, -np.inf).max(axis=0), np.nan)
+            ax.fill_between(x, lo, hi, color="C0", alpha=0.2, linewidth=0, label="min–max over seeds")
+        if e in CLEANRL_1M:
+            m, s = CLEANRL_1M[e]
+            ax.errorbar([1e6], [m], yerr=[s], fmt="s", color="k", capsize=4, label="CleanRL, 1M (± std)")
+        ax.set_title(e)
+        ax.set_xlabel("environment steps")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("episode return (training)")
+    axes[0].legend(fontsize="x-small")
     fig.savefig(path, dpi=110)

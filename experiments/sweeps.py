@@ -121,6 +121,14 @@ def _report(name):
     return report
 
 
+# CleanRL's ppo_continuous_action defaults (the classic MuJoCo PPO): its wrappers normalize
+# observations and scale rewards, both clipped to ±10; value loss clipped; 64×64 tanh networks.
+CLEANRL = {"lr": 3e-4, "lr_critic": 3e-4, "anneal_lr": 1, "gamma": 0.99, "gae_lambda": 0.95,
+           "clip_eps": 0.2, "clip_value": 1, "vf_coef": 0.5, "ent_coef": 0.0, "clip_grad": 1,
+           "max_grad_norm": 0.5, "norm_adv": 1, "norm_obs": 1, "scale_reward": 1, "ortho_init": 1,
+           "tanh": 1}
+
+
 SWEEPS: dict[str, Sweep] = {
     "outer_lr": Sweep(
         name="outer_lr",
@@ -214,8 +222,28 @@ SWEEPS: dict[str, Sweep] = {
                            seeds=1, steps=1024, config={"num_envs": 8, "num_steps": 64, "num_minibatches": 2,
                                                         "num_epochs": 2}, hparams=BASELINES),
         }),
+    "classic": Sweep(
+        name="classic",
+        description=("PPO at CleanRL's ppo_continuous_action settings, one variant over seeds, "
+                     "beside CleanRL's published 1M-step returns where it has them"),
+        variants=lambda grid: [Variant("PPO (CleanRL settings)", {})],
+        swept=(),
+        report=_report("classic"),
+        presets={
+            "quick": Preset(description="Pendulum-v1, 4 seeds, 200k steps: minutes on a 2-core CPU",
+                            envs=("pendulum",), seeds=4, steps=200_000,
+                            config={"num_envs": 16, "num_steps": 128},
+                            hparams={**CLEANRL, "lr": 1e-3, "lr_critic": 1e-3, "gamma": 0.95}),
+            "paper": Preset(description=("Hopper-v5, Walker2d-v5, HalfCheetah-v5; 8 seeds, 1M steps; "
+                                         "2048-step batches as 64 envs × 32 steps (CleanRL: 1 × 2048), "
+                                         "10 epochs × 32 minibatches"),
+                            envs=("hopper", "walker2d", "halfcheetah"), seeds=8, steps=1_000_000,
+                            hparams=CLEANRL),
+            "tiny": Preset(description="CartPole, 2 seeds, 2 iterations: a smoke test", envs=("cartpole",),
+                           seeds=2, steps=1024, config={"num_envs": 8, "num_steps": 64, "num_minibatches": 2,
+                                                        "num_epochs": 2}, hparams=CLEANRL),
+        }),
 }
-
 
 
 def get(name: str) -> Sweep:

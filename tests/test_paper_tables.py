@@ -218,3 +218,22 @@ def test_missing_metric_is_named(tmp_path):
     del metrics["epochs_applied"]
     with pytest.raises(ValueError, match="epochs_applied"):
         paper_tables.early_stop(tmp_path, runs, metrics)
+
+
+def test_classic_beside_cleanrl_by_hand(tmp_path):
+    # hopper: finals 2000, 2400, 2800 (mean 2400, std 400) and a diverged run that must not count;
+    # pendulum has no CleanRL figure.
+    specs = [{"env": "hopper", "variant": "PPO", "seed": s, "final": f} for s, f in enumerate((2000.0, 2400.0, 2800.0))]
+    specs += [{"env": "hopper", "variant": "PPO", "seed": 3, "final": 9e9, "diverged": True},
+              {"env": "pendulum", "variant": "PPO", "seed": 0, "final": -200.0}]
+    runs, metrics = build(specs)
+    text = paper_tables.classic(tmp_path, runs, metrics)
+    rows = {r["env"]: r for r in read_csv(tmp_path / "table_classic.csv")}
+    hop = rows["hopper"]
+    assert (float(hop["final_return"]), hop["n"], float(hop["std"])) == (2400.0, "3", 400.0)
+    assert float(hop["ci_high"]) == pytest.approx(2400 + 4.302653 * 400 / np.sqrt(3))
+    assert (float(hop["cleanrl_1m_mean"]), float(hop["cleanrl_1m_std"])) == (2383.0, 272.0)
+    assert float(hop["env_steps"]) == ITERS * STEP
+    assert rows["pendulum"]["cleanrl_1m_mean"] == "" and rows["pendulum"]["std"] == "nan"
+    assert "2383 ± 272" in text and "run 3 (hopper, PPO, seed 3)" in text
+    assert (tmp_path / "fig_classic.png").read_bytes()[:4] == b"\x89PNG"
