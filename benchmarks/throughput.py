@@ -30,7 +30,7 @@ import numpy as np
 
 import envs
 from experiments.report import write_atomic
-from ppo_jax import Config, HParams, compile_init_and_run, make_trainer, stack
+from ppo_jax import Config, HParams, make_trainer, stack
 
 _BRAX_NETS = dict(hidden_sizes=(32,) * 4, critic_hidden_sizes=(256,) * 5)  # Brax PPO's defaults
 _BRAX_HP = dict(gamma=0.97, clip_eps=0.3, anneal_lr=0.0, clip_grad=0.0, norm_obs=1.0, scale_reward=1.0)
@@ -76,7 +76,7 @@ def raw_physics(name: str, num_envs: int, steps: int = 100, wrapped: bool = Fals
 
 
 def _two_chunks(trainer, keys, hp, chunk: int, vmapped: bool):
-    """Compile init and `run` for `chunk` iterations side by side, init, then run twice (state carried over).
+    """Init, compile `run` for `chunk` iterations, then run it twice (state carried over).
 
     Returns (metrics of the second chunk, compile_s, wall_s from init to the end, second_s):
     the second chunk is the steady state (no compile, no first-run costs).
@@ -85,9 +85,8 @@ def _two_chunks(trainer, keys, hp, chunk: int, vmapped: bool):
     if vmapped:
         init, run = jax.vmap(init), jax.vmap(run, in_axes=(0, 0, None))
     t0 = time.perf_counter()
-    init_c, compiled = compile_init_and_run(jax.jit(init), jax.jit(run, static_argnums=2, donate_argnums=0),
-                                            keys, hp, chunk)
-    state = init_c(keys, hp)
+    state = jax.jit(init)(keys, hp)
+    compiled = jax.jit(run, static_argnums=2, donate_argnums=0).lower(state, hp, chunk).compile()
     compile_s = time.perf_counter() - t0
     state, m = compiled(state, hp)
     jax.block_until_ready(m)

@@ -172,7 +172,7 @@ def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=prin
     always runs, so I is at least one chunk and may be fewer than the config's iterations.
     """
     import jax
-    from ppo_jax import compile_init_and_run, make_trainer, stack
+    from ppo_jax import make_trainer, stack
 
     cfg = p.configs[(env_name, key)]
     index = p.programs[key]
@@ -187,11 +187,11 @@ def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=prin
     t0 = time.perf_counter()
     init = jax.jit(jax.vmap(trainer.init))
     run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None)), static_argnums=2, donate_argnums=0)
+    state = init(keys, hp)
     n = chunk_size(cfg.num_iterations, progress)
     count = cfg.num_iterations // n
     every = max(1, round(count / max(progress, 1)))  # print about `progress` lines
-    init_c, compiled = compile_init_and_run(init, run, keys, hp, n)
-    state = init_c(keys, hp)
+    compiled = run.lower(state, hp, n).compile()
     compile_s = time.perf_counter() - t0
     log(f"{tag}: compiled in {compile_s:.1f} s")
 

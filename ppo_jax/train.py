@@ -149,21 +149,3 @@ def make_trainer(config: Config) -> Trainer:
 def make_train(config: Config):
     """The pure `train(key, hparams) -> (TrainState, metrics)`; metrics leaves are [iterations]."""
     return make_trainer(config).train
-
-
-def compile_init_and_run(init, run, key, hp, chunk: int):
-    """Compile jitted `init(key, hp)` and `run(state, hp, chunk)` side by side.
-
-    `run` is lowered from init's abstract output (`jax.eval_shape`), so it need not wait for
-    init to compile and run, and the two XLA compiles overlap in two threads. `init` and `run`
-    are `jax.jit`-wrapped (and vmapped, for a sweep), `run` with `chunk` static. Returns the
-    compiled (init, run). Measured on a 2-core CPU (jax 0.10.2, 2026-12-15, brax_ant at Brax's
-    config with 16 envs, compile to the end of a first 2-iteration chunk): 90.6 and 93.4 s one
-    after the other, 78.9 and 79.3 s side by side.
-    """
-    import concurrent.futures
-
-    with concurrent.futures.ThreadPoolExecutor(1) as pool:
-        init_c = pool.submit(lambda: init.lower(key, hp).compile())
-        run_c = run.lower(jax.eval_shape(init, key, hp), hp, chunk).compile()
-        return init_c.result(), run_c

@@ -5,7 +5,7 @@ import jax
 import numpy as np
 import pytest
 
-from ppo_jax import Config, HParams, compile_init_and_run, make_train, stack
+from ppo_jax import Config, HParams, make_train, stack
 
 REQUIRED_METRICS = ("env_steps", "episode_return", "policy_loss", "value_loss", "entropy",
                     "approx_kl_k1", "approx_kl_k3", "clip_frac", "explained_variance",
@@ -57,15 +57,6 @@ def test_resumed_run_equals_uninterrupted(tiny_trainer, tiny_run, tiny_default):
     _assert_trees_equal(end.opt_state, state.opt_state)
     np.testing.assert_array_equal(end.iteration, state.iteration)
     _assert_trees_equal(jax.tree.map(lambda a, b: np.concatenate([a, b]), first, rest), metrics)
-
-
-def test_init_and_run_compiled_side_by_side_equal_the_plain_run(tiny_trainer, tiny_default):
-    hp, state, metrics = tiny_default
-    init_c, run_c = compile_init_and_run(jax.jit(tiny_trainer.init), jax.jit(tiny_trainer.run, static_argnums=2),
-                                         jax.random.key(0), hp, 4)
-    end, got = run_c(init_c(jax.random.key(0), hp), hp)
-    _assert_trees_equal(end.params, state.params)
-    _assert_trees_equal(got, metrics)
 
 
 # vmap batches matmuls and reductions differently from the single run, so the sweep agrees

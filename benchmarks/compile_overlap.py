@@ -1,0 +1,67 @@
+"""Time to a first trained chunk with init and run compiled one after the other or side by side.
+
+    python benchmarks/compile_overlap.py [--env brax_ant] [--envs 16] [--tries 2]
+
+Each try is a fresh Python process (no compile cache shared), alternating `seq` (jit init,
+run it, then lower and compile `run` from its state, as the sweep and throughput.py do) and
+`par` (`run` lowered from init's abstract output, `jax.eval_shape`, and the two XLA compiles
+in two threads at once), on Brax's Ant config from `throughput.py` with --envs envs. Prints,
+per try, the seconds from the start to the end of a first 2-iteration chunk.
+
+2-core CPU, jax 0.10.2, 2026-12-15, defaults: seq 78.1 and 74.0 s, par 91.3 and 86.4 s: on two
+cores the compiles only compete, so the library compiles one after the other. Whether a
+many-core GPU host gains is not measured.
+"""
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+
+def one(mode: str, env: str, num_envs: int) -> float:
+    import jax
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    import throughput
+    from ppo_jax import Config, HParams, make_trainer
+
+    cfg_kw, hp_kw = throughput.BRAX_CONFIGS["brax_ant"]
+    cfg = Config(env=env, total_env_steps=num_envs * cfg_kw["num_steps"] * 4, **dict(cfg_kw, num_envs=num_envs))
+    trainer, hp, key = make_trainer(cfg), HParams.make(**hp_kw), jax.random.key(0)
+    init, run = jax.jit(trainer.init), jax.jit(trainer.run, static_argnums=2, donate_argnums=0)
+    t = time.perf_counter()
+    if mode == "seq":
+        state = init(key, hp)
+        compiled = run.lower(state, hp, 2).compile()
+    else:
+        with concurrent.futures.ThreadPoolExecutor(1) as pool:
+            init_c = pool.submit(lambda: init.lower(key, hp).compile())
+            compiled = run.lower(jax.eval_shape(init, key, hp), hp, 2).compile()
+            state = init_c.result()(key, hp)
+    jax.block_until_ready(compiled(state, hp))
+    return time.perf_counter() - t
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--env", default="brax_ant")
+    p.add_argument("--envs", type=int, default=16)
+    p.add_argument("--tries", type=int, default=2)
+    p.add_argument("--one", choices=("seq", "par"), help=argparse.SUPPRESS)
+    a = p.parse_args()
+    if a.one:
+        print(f"{one(a.one, a.env, a.envs):.1f}")
+        return
+    for i in range(a.tries):
+        for mode in ("seq", "par"):
+            out = subprocess.run([sys.executable, __file__, "--one", mode, "--env", a.env, "--envs", str(a.envs)],
+                                 capture_output=True, text=True, check=True).stdout.split()
+            print(f"try {i + 1} {mode}: {out[-1]} s to the end of a first 2-iteration chunk", flush=True)
+
+
+if __name__ == "__main__":
+    main()
