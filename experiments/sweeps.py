@@ -230,7 +230,7 @@ SWEEPS: dict[str, Sweep] = {
         swept=(),
         report=_report("classic"),
         presets={
-            "quick": Preset(description="Pendulum-v1, 4 seeds, 200k steps: minutes on a 2-core CPU",
+            "quick": Preset(description="Pendulum-v1, 4 seeds, 200k steps: about 1.5 minutes on a 2-core CPU",
                             envs=("pendulum",), seeds=4, steps=200_000,
                             config={"num_envs": 16, "num_steps": 128},
                             hparams={**CLEANRL, "lr": 1e-3, "lr_critic": 1e-3, "gamma": 0.95}),
