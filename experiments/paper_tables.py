@@ -600,7 +600,7 @@ def classic(folder: Path, runs: list[dict], metrics: dict[str, np.ndarray]) -> s
     A run's final return is its mean over its last 50 finished episodes; per task: mean with a
     95% Student-t interval, and mean ± std over non-diverged seeds (CleanRL's form). Writes
     table_classic.csv and fig_classic.png (mean return over seeds with a min–max band, CleanRL's
-    mean ± std as a line and band at the steps it was measured at); returns the markdown.
+    mean ± std as a point with an error bar at 1M steps); returns the markdown.
     """
     folder = Path(folder)
     d = _prepare(runs, metrics)

@@ -41,6 +41,12 @@ class Sweep:
     report: Callable | None = None  # (folder, runs, metrics) -> markdown; the sweep's own tables
 
 
+# The quick presets' Pendulum-v1 setting, shared by the sweeps: 16 envs × 128 steps, and (all but
+# outer_lr, whose critic keeps the default 3e-4) Adam at 1e-3 for both networks with γ 0.95.
+QUICK_CONFIG = {"num_envs": 16, "num_steps": 128}
+QUICK_HP = {"lr": 1e-3, "lr_critic": 1e-3, "gamma": 0.95}
+
+
 def _outer_lr_variants(grid: bool) -> list[Variant]:
     if not grid:
         return [Variant("base PPO (σ=1)", {"outer_lr": 1.0, "outer_decay": 1.0}),
@@ -142,8 +148,7 @@ SWEEPS: dict[str, Sweep] = {
             "quick": Preset(
                 description="Pendulum-v1, 8 seeds, 200k steps per run: minutes on a 2-core CPU",
                 envs=("pendulum",), seeds=8, steps=200_000,
-                config={"num_envs": 16, "num_steps": 128},
-                hparams={"lr": 1e-3, "gamma": 0.95}),
+                config=QUICK_CONFIG, hparams={"lr": 1e-3, "gamma": 0.95}),
             "paper": Preset(
                 description=("the paper's setting on MJX: Humanoid-v5 and Walker2d-v5, 8 seeds, 2M steps "
                              "per run, PPO's MuJoCo defaults (2048-step batches, 10 epochs × 32 "
@@ -167,8 +172,7 @@ SWEEPS: dict[str, Sweep] = {
             "quick": Preset(
                 description="Pendulum-v1, K ∈ {4,10,20} × d ∈ {0.015,0.03}, 2 seeds, 100k steps: minutes on a CPU",
                 envs=("pendulum",), seeds=2, steps=100_000,
-                config={"num_envs": 16, "num_steps": 128, "num_epochs": 20},
-                hparams={**BASELINES, "lr": 1e-3, "lr_critic": 1e-3, "gamma": 0.95},
+                config={**QUICK_CONFIG, "num_epochs": 20}, hparams={**BASELINES, **QUICK_HP},
                 variants=_early_stop_variants((4, 10, 20), (0.015, 0.03))),
             "paper": Preset(
                 description=("the paper's 11 MuJoCo tasks as far as envs/ has them, 2 seeds, 2M steps, "
@@ -191,8 +195,7 @@ SWEEPS: dict[str, Sweep] = {
         presets={
             "quick": Preset(description="Pendulum-v1, 3 seeds, 150k steps: minutes on a CPU",
                             envs=("pendulum",), seeds=3, steps=150_000,
-                            config={"num_envs": 16, "num_steps": 128},
-                            hparams={"lr": 1e-3, "lr_critic": 1e-3, "gamma": 0.95}),
+                            config=QUICK_CONFIG, hparams=QUICK_HP),
             "paper": Preset(description=("the PPO paper's 7 MuJoCo tasks, 3 seeds, 1M steps, its "
                                          "MuJoCo settings (2048-step batches, 10 epochs × 32 minibatches)"),
                             envs=("halfcheetah", "hopper", "inverted_double_pendulum", "inverted_pendulum",
@@ -213,8 +216,7 @@ SWEEPS: dict[str, Sweep] = {
         presets={
             "quick": Preset(description="Pendulum-v1, 3 seeds, 150k steps: minutes on a CPU",
                             envs=("pendulum",), seeds=3, steps=150_000,
-                            config={"num_envs": 16, "num_steps": 128},
-                            hparams={**BASELINES, "lr": 1e-3, "lr_critic": 1e-3, "gamma": 0.95}),
+                            config=QUICK_CONFIG, hparams={**BASELINES, **QUICK_HP}),
             "paper": Preset(description="Hopper, Walker2d, HalfCheetah; 3 seeds, 1M steps, Table 4 settings",
                             envs=("hopper", "walker2d", "halfcheetah"), seeds=3, steps=1_000_000,
                             hparams=BASELINES),
@@ -232,8 +234,7 @@ SWEEPS: dict[str, Sweep] = {
         presets={
             "quick": Preset(description="Pendulum-v1, 4 seeds, 200k steps: about 1.5 minutes on a 2-core CPU",
                             envs=("pendulum",), seeds=4, steps=200_000,
-                            config={"num_envs": 16, "num_steps": 128},
-                            hparams={**CLEANRL, "lr": 1e-3, "lr_critic": 1e-3, "gamma": 0.95}),
+                            config=QUICK_CONFIG, hparams={**CLEANRL, **QUICK_HP}),
             "paper": Preset(description=("Hopper-v5, Walker2d-v5, HalfCheetah-v5; 8 seeds, 1M steps; "
                                          "2048-step batches as 64 envs × 32 steps (CleanRL: 1 × 2048), "
                                          "10 epochs × 32 minibatches"),
