@@ -14,6 +14,9 @@ train: one ppo_jax run at Brax PPO's anchor config (4096 envs; a 327,680-step ba
        of training.
 sweep: the classic per-run config (64 envs × 32 steps, 10 epochs × 32 minibatches) vmapped
        over R runs; aggregate steady-state env steps/s against raw physics at R × 64 envs.
+--cache-dir DIR turns on JAX's persistent compilation cache: a second command with the same DIR
+loads the programs instead of compiling them (`compile_cache_hits` in each train row says
+whether it did). Off by default, so compile times are cold.
 Writes throughput.json and throughput.md to --out (default $OUT, else runs/benchmarks).
 """
 from __future__ import annotations
@@ -29,6 +32,7 @@ import jax
 import numpy as np
 
 import envs
+from experiments import compile_cache
 from experiments.report import write_atomic
 from ppo_jax import Config, HParams, make_trainer, stack
 
@@ -139,7 +143,14 @@ def main():
     p.add_argument("--sweep-runs", default="1,16,64,256")
     p.add_argument("--sweep-iterations", type=int, default=10)
     p.add_argument("--out", default=os.environ.get("OUT") or "runs/benchmarks")
+    p.add_argument("--cache-dir", default="off",
+                   help="JAX's persistent compilation cache (default off: compiles are timed cold); "
+                        "run twice with one DIR for the warm-cache wall-clock")
     a = p.parse_args()
+    compile_cache.enable(a.cache_dir)
+    hits = []
+    jax.monitoring.register_event_listener(  # counts loads from the cache
+        lambda event, **kw: hits.append(1) if event == "/jax/compilation_cache/cache_hits" else None)
     parts = a.parts.split(",")
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -166,14 +177,17 @@ def main():
     if "train" in parts:
         rows = []
         for name in train_envs:
+            before = len(hits)
             rows.append(train_run(name, a.steps))
+            rows[-1]["compile_cache_hits"] = len(hits) - before
             raw = [r for r in result.get("raw", []) if r["env"] == name and not r["wrapped"]]
             if raw:
                 rows[-1]["share_of_raw"] = rows[-1]["steady_env_steps_per_s"] / raw[0]["env_steps_per_s"]
             print("TRAIN", rows[-1], flush=True)
         result["train"] = rows
         md.append("## One run at Brax's config\n" + _table(
-            rows, ["env", "total_env_steps", "compile_s", "wall_s", "steady_env_steps_per_s", "share_of_raw", "final_return"]))
+            rows, ["env", "total_env_steps", "compile_s", "compile_cache_hits", "wall_s", "steady_env_steps_per_s",
+                   "share_of_raw", "final_return"]))
         save()
     if "sweep" in parts:
         rows = []

@@ -9,6 +9,10 @@ folder (metrics.csv, summary.md, config.json, plots) written atomically.
 after the chunk in flight, programs not yet started are skipped (the first always runs, each
 for at least one chunk), every run is cut to the iterations that all programs reached, and
 the folder says PARTIAL, with what was planned.
+
+Compiled programs are kept in JAX's persistent compilation cache (see
+experiments/compile_cache.py; `--cache-dir off` turns it off): a rerun, or the same sweep with
+other `--set` values, loads its program instead of compiling it.
 """
 from __future__ import annotations
 
@@ -24,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 import envs
-from experiments import sweeps
+from experiments import compile_cache, sweeps
 from experiments.report import final_values, write_run_folder
 
 
@@ -47,6 +51,9 @@ def _parse(argv):
     p.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
     p.add_argument("--max-seconds", type=float, default=None,
                    help="stop after this much wall-clock and write what was done, marked PARTIAL")
+    p.add_argument("--cache-dir", default=None, metavar="DIR",
+                   help="JAX's persistent compilation cache: a rerun loads the compiled program "
+                        "(default $PPO_JAX_CACHE_DIR, else ~/.cache/ppo_jax/xla; 'off' turns it off)")
     p.add_argument("--save-state", action="store_true",
                    help="also save each program's final TrainState (orbax) under <out>/state/")
     return p.parse_args(argv)
@@ -309,6 +316,8 @@ def main(argv=None) -> int:
         return 2
 
     import jax
+    cache = compile_cache.enable(args.cache_dir)
+    print(f"compile cache: {cache if cache else 'off'}", flush=True)
     note = lapack_warning(p.envs, jax.default_backend(), jax.__version__)
     if note:
         print(note, file=sys.stderr)

@@ -8,6 +8,15 @@ from __future__ import annotations
 import jax
 import pytest
 
+# The command-line programs that tests start use a compile cache of this session only, not the
+# user's ~/.cache (see experiments/compile_cache.py).
+@pytest.fixture(scope="session", autouse=True)
+def _session_compile_cache(tmp_path_factory):
+    mp = pytest.MonkeyPatch()
+    mp.setenv("PPO_JAX_CACHE_DIR", str(tmp_path_factory.mktemp("xla_cache")))
+    yield
+    mp.undo()
+
 from ppo_jax import Config, HParams, make_trainer
 
 # 4 envs × 8 steps = 32 samples per iteration, 2 epochs of 2 minibatches of 16, 4 iterations.

@@ -128,3 +128,37 @@ def test_lapack_warning_only_for_mjx_on_an_affected_cpu_jax(monkeypatch):
     assert sweep.lapack_warning(["hopper"], "cpu", "0.9.0") is None
     monkeypatch.setenv("PJRT_NPROC", "16")
     assert sweep.lapack_warning(["hopper"], "cpu", "0.10.2") is None
+
+
+_COUNT_HITS = ("import sys, jax.monitoring as m; from experiments import sweep; hits = []; "
+               "m.register_event_listener(lambda event, **kw: hits.append(event)); sweep.main(sys.argv[1:]); "
+               "print('cache hits', hits.count('/jax/compilation_cache/cache_hits'))")
+
+
+def test_a_rerun_loads_its_programs_from_the_compile_cache(tmp_path):
+    """The first run stores init and run in --cache-dir; a rerun loads both (jax's cache-hit
+    events) and writes the same metrics."""
+    cache = tmp_path / "cache"
+    hits = []
+    for name in ("first", "again"):
+        done = subprocess.run([sys.executable, "-c", _COUNT_HITS, "outer_lr", "--preset", "tiny",
+                               "--out", str(tmp_path / name), "--cache-dir", str(cache)],
+                              check=True, timeout=600, cwd=Path(__file__).parent.parent, capture_output=True,
+                              text=True)
+        assert f"compile cache: {cache}" in done.stdout
+        hits.append(int(done.stdout.split("cache hits")[-1]))
+        if name == "first":
+            stored = sorted(p.name for p in cache.iterdir())
+            assert any(n.startswith("jit_run") for n in stored) and any(n.startswith("jit_init") for n in stored)
+    assert hits[0] == 0 and hits[1] >= 2
+    assert (tmp_path / "first" / "metrics.csv").read_text() == (tmp_path / "again" / "metrics.csv").read_text()
+
+
+def test_compile_cache_location(monkeypatch, tmp_path):
+    from experiments import compile_cache
+
+    monkeypatch.setenv("PPO_JAX_CACHE_DIR", "off")
+    assert compile_cache.enable() is None and compile_cache.enable("OFF") is None
+    monkeypatch.delenv("PPO_JAX_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert compile_cache.default_dir() == str(tmp_path / "ppo_jax" / "xla")
