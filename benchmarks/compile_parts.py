@@ -1,0 +1,93 @@
+"""What the training program is made of, and how much of its compile the episode-start draw costs.
+
+    python benchmarks/compile_parts.py [--env brax_ant] [--envs 16] [--tries 2]
+
+Prints the size (lines of StableHLO text) of the task's step, of its reset, of
+`EpisodeWrapper.refresh` (the once-per-rollout draw of each env's next start: one task
+reset), and of `init` and `run` at Brax's Ant config from `throughput.py` (--envs envs,
+4 minibatches). Then times, each in a fresh Python process and alternating, lowering and
+compiling `run` as it is (`with`) and with `refresh` replaced by the identity (`without`:
+every episode would restart from the start drawn at init, as Brax's AutoResetWrapper does;
+not a mode of the library, only a measure of what the draw costs to compile).
+
+2-core CPU, jax 0.10.2, 2026-12-15, defaults, code at de3a64a (5 min in all):
+step 7,325 lines, reset 7,300, refresh 7,405, init 16,450 (the networks and the wrapper's reset,
+which draws the first state and the next start: two task resets), run 20,410. Lower + compile
+of run: with the draw 21.1 and 21.6 s, without it 16.4 and 17.0 s (22% less).
+"""
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+
+def _trainer(env: str, num_envs: int):
+    import jax
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    import throughput
+    from ppo_jax import Config, HParams, make_trainer
+
+    cfg_kw, hp_kw = throughput.BRAX_CONFIGS["brax_ant"]
+    cfg = Config(env=env, total_env_steps=num_envs * cfg_kw["num_steps"] * 4,
+                 **dict(cfg_kw, num_envs=num_envs, num_minibatches=4))
+    trainer, hp = make_trainer(cfg), HParams.make(**hp_kw)
+    return trainer, hp, jax.eval_shape(trainer.init, jax.random.key(0), hp)
+
+
+def sizes(env: str, num_envs: int) -> dict:
+    import jax
+    import jax.numpy as jnp
+
+    import envs
+
+    lines = lambda lowered: len(lowered.as_text().splitlines())
+    trainer, hp, state = _trainer(env, num_envs)
+    wrapped = envs.make(env)
+    task = wrapped.env
+    s = jax.eval_shape(wrapped.reset, jax.random.key(0))
+    inner = jax.eval_shape(task.reset, jax.random.key(0))
+    return {"step": lines(jax.jit(task.step).lower(inner, jnp.zeros(wrapped.action_size))),
+            "reset": lines(jax.jit(task.reset).lower(jax.random.key(0))),
+            "refresh": lines(jax.jit(wrapped.refresh).lower(s)),
+            "init": lines(jax.jit(trainer.init).lower(jax.random.key(0), hp)),
+            "run": lines(jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2))}
+
+
+def one(mode: str, env: str, num_envs: int) -> float:
+    import jax
+
+    import envs.wrappers
+
+    if mode == "without":
+        envs.wrappers.EpisodeWrapper.refresh = lambda self, state: state
+    trainer, hp, state = _trainer(env, num_envs)
+    t = time.perf_counter()
+    jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2).compile()
+    return time.perf_counter() - t
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--env", default="brax_ant")
+    p.add_argument("--envs", type=int, default=16)
+    p.add_argument("--tries", type=int, default=2)
+    p.add_argument("--one", choices=["with", "without"], help=argparse.SUPPRESS)
+    a = p.parse_args()
+    if a.one:
+        print(f"SECONDS {one(a.one, a.env, a.envs):.2f}")
+        return
+    print("StableHLO lines:", sizes(a.env, a.envs), flush=True)
+    for t in range(a.tries):
+        for mode in ("with", "without"):
+            out = subprocess.run([sys.executable, __file__, "--one", mode, "--env", a.env, "--envs", str(a.envs)],
+                                 check=True, capture_output=True, text=True).stdout
+            print(f"try {t + 1} {mode:8s} the start draw: lower + compile run "
+                  f"{float(out.split('SECONDS')[-1]):.1f} s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
