@@ -334,7 +334,7 @@ def main(argv=None) -> int:
         "configs": {f"{e} {dict(k)}" if k else e: dataclasses.asdict(c) for (e, k), c in p.configs.items()},
         "hparams": [{k: float(v) for k, v in dataclasses.asdict(h).items()} for h in p.hparams],
         "runs": runs, "timings": timings, "complete": partial is None, "partial": partial,
-        "jax": jax.__version__, "device": str(jax.devices()[0]),
+        "jax": jax.__version__, "device": str(jax.devices()[0]), "compile_cache": str(cache) if cache else None,
         "date": datetime.datetime.now().isoformat(timespec="seconds"),
     }
     folder = write_run_folder(out, config, runs, metrics, list(p.sweep.swept),

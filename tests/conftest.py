@@ -8,6 +8,9 @@ from __future__ import annotations
 import jax
 import pytest
 
+from ppo_jax import Config, HParams, make_trainer
+
+
 # The command-line programs that tests start use a compile cache of this session only, not the
 # user's ~/.cache (see experiments/compile_cache.py).
 @pytest.fixture(scope="session", autouse=True)
@@ -17,7 +20,6 @@ def _session_compile_cache(tmp_path_factory):
     yield
     mp.undo()
 
-from ppo_jax import Config, HParams, make_trainer
 
 # 4 envs × 8 steps = 32 samples per iteration, 2 epochs of 2 minibatches of 16, 4 iterations.
 # A 12-step time limit makes truncations happen alongside CartPole's own terminations.
