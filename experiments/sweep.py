@@ -5,10 +5,10 @@ runs in chunks of iterations so that progress is printed while it goes; chunking
 change the numbers (a resumed run equals an uninterrupted one). The results go into a run
 folder (metrics.csv, summary.md, config.json, plots) written atomically.
 
-`--max-seconds S` bounds the wall-clock (compile included): once S has passed, training stops
-after the chunk in flight, programs not yet started are skipped (the first always runs, each
-for at least one chunk), every run is cut to the iterations that all programs reached, and
-the folder says PARTIAL, with what was planned.
+`--max-seconds S` bounds the wall-clock (compile included): no chunk starts that would end
+after S by the time the last chunk took, programs not yet started once S has passed are
+skipped (the first always runs, each for at least one chunk), every run is cut to the
+iterations that all programs reached, and the folder says PARTIAL, with what was planned.
 
 Compiled programs are kept in JAX's persistent compilation cache (see
 experiments/compile_cache.py; `--cache-dir off` turns it off): a rerun, or the same sweep with
@@ -50,7 +50,8 @@ def _parse(argv):
     p.add_argument("--progress", type=int, default=20, help="about how many progress lines (default 20)")
     p.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
     p.add_argument("--max-seconds", type=float, default=None,
-                   help="stop after this much wall-clock and write what was done, marked PARTIAL")
+                   help="wall-clock budget, compile included: no chunk starts that would end after it "
+                        "(by the last chunk's time); what was done is written, marked PARTIAL")
     p.add_argument("--cache-dir", default=None, metavar="DIR",
                    help="JAX's persistent compilation cache: a rerun loads the compiled program "
                         "(default $PPO_JAX_CACHE_DIR, else ~/.cache/ppo_jax/xla; 'off' turns it off)")
@@ -172,11 +173,17 @@ def chunk_size(total: int, wanted: int) -> int:
     return max(d for d in range(1, target + 1) if total % d == 0)
 
 
+def chunk_fits(now: float, last_chunk_s: float, deadline: float | None) -> bool:
+    """Whether a chunk started now, taking as long as the last one, ends by the deadline."""
+    return deadline is None or now + last_chunk_s <= deadline
+
+
 def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=print, deadline=None):
     """Train the plan's runs of one program on one task; returns (metrics {name: [r, I]}, timings, state).
 
-    deadline: a time.perf_counter() value after which no further chunk starts; the first chunk
-    always runs, so I is at least one chunk and may be fewer than the config's iterations.
+    deadline: a time.perf_counter() value; no chunk starts that would end after it, judged by
+    the time the last chunk took; the first chunk always runs, so I is at least one chunk and
+    may be fewer than the config's iterations.
     """
     import jax
     from ppo_jax import make_trainer, stack
@@ -203,13 +210,16 @@ def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=prin
     log(f"{tag}: compiled in {compile_s:.1f} s")
 
     variant_of = np.array([p.runs[i]["variant"] for i in index])
-    parts, done, t1 = [], 0, time.perf_counter()
+    parts, done, t1, last = [], 0, time.perf_counter(), 0.0
     for c in range(count):
-        if done and deadline is not None and time.perf_counter() > deadline:
-            log(f"{tag}: --max-seconds reached; stopped after {done}/{cfg.num_iterations} iterations")
+        if done and not chunk_fits(time.perf_counter(), last, deadline):
+            log(f"{tag}: --max-seconds: the next chunk ({last:.1f} s) would end after the budget; "
+                f"stopped after {done}/{cfg.num_iterations} iterations")
             break
+        tc = time.perf_counter()
         state, m = compiled(state, hp)
         parts.append(jax.device_get(m))
+        last = time.perf_counter() - tc
         done += n
         if (c + 1) % every and c + 1 < count:
             continue

@@ -100,6 +100,13 @@ def test_max_seconds_writes_a_marked_partial_folder(tiny_run, tmp_path):
     assert json.loads((tiny_run / "config.json").read_text())["complete"] is True
 
 
+def test_a_chunk_starts_only_if_it_would_end_within_max_seconds():
+    assert sweep.chunk_fits(now=100.0, last_chunk_s=5.0, deadline=105.0)
+    assert not sweep.chunk_fits(now=100.0, last_chunk_s=5.0, deadline=104.9)  # before the deadline, but would overrun
+    assert not sweep.chunk_fits(now=106.0, last_chunk_s=0.0, deadline=105.0)
+    assert sweep.chunk_fits(now=1e9, last_chunk_s=1e9, deadline=None)
+
+
 def test_list_names_the_sweeps(capsys):
     assert sweep.main(["--list"]) == 0
     out = capsys.readouterr().out
