@@ -30,7 +30,8 @@ def default_dir() -> str:
 def enable(path: str | None = None) -> Path | None:
     """Turn the cache on at `path` (default: `default_dir()`); returns it, or None if off.
 
-    Call before the first compile. Programs that compile in under a second are not stored.
+    Call before the first compile. Programs that compile in under a second (jax's
+    `jax_persistent_cache_min_compile_time_secs`, default 1) are not stored.
     """
     path = default_dir() if path is None else path
     if path.strip().lower() in OFF:
@@ -40,5 +41,4 @@ def enable(path: str | None = None) -> Path | None:
     folder = Path(path).expanduser()
     folder.mkdir(parents=True, exist_ok=True)
     jax.config.update("jax_compilation_cache_dir", str(folder))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
     return folder
