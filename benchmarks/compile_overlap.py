@@ -27,11 +27,10 @@ def one(mode: str, env: str, num_envs: int) -> float:
 
     sys.path.insert(0, str(Path(__file__).parent))
     import throughput
-    from ppo_jax import Config, HParams, make_trainer
+    from ppo_jax import make_trainer
 
-    cfg_kw, hp_kw = throughput.BRAX_CONFIGS["brax_ant"]
-    cfg = Config(env=env, total_env_steps=num_envs * cfg_kw["num_steps"] * 4, **dict(cfg_kw, num_envs=num_envs))
-    trainer, hp, key = make_trainer(cfg), HParams.make(**hp_kw), jax.random.key(0)
+    cfg, hp = throughput.small_brax_ant(env, num_envs)
+    trainer, key = make_trainer(cfg), jax.random.key(0)
     init, run = jax.jit(trainer.init), jax.jit(trainer.run, static_argnums=2, donate_argnums=0)
     t = time.perf_counter()
     if mode == "seq":

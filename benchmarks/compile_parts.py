@@ -29,12 +29,10 @@ def _trainer(env: str, num_envs: int):
 
     sys.path.insert(0, str(Path(__file__).parent))
     import throughput
-    from ppo_jax import Config, HParams, make_trainer
+    from ppo_jax import make_trainer
 
-    cfg_kw, hp_kw = throughput.BRAX_CONFIGS["brax_ant"]
-    cfg = Config(env=env, total_env_steps=num_envs * cfg_kw["num_steps"] * 4,
-                 **dict(cfg_kw, num_envs=num_envs, num_minibatches=4))
-    trainer, hp = make_trainer(cfg), HParams.make(**hp_kw)
+    cfg, hp = throughput.small_brax_ant(env, num_envs, num_minibatches=4)
+    trainer = make_trainer(cfg)
     return trainer, hp, jax.eval_shape(trainer.init, jax.random.key(0), hp)
 
 

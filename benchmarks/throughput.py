@@ -46,6 +46,14 @@ BRAX_CONFIGS = {  # Brax anchor config, as ppo_jax Config/HParams (see the modul
 }
 
 
+def small_brax_ant(env: str, num_envs: int, **config) -> tuple[Config, HParams]:
+    """Brax's Ant config at `num_envs` envs and 4 iterations (for compile studies); `config` overrides."""
+    cfg_kw, hp_kw = BRAX_CONFIGS["brax_ant"]
+    cfg = Config(env=env, total_env_steps=num_envs * cfg_kw["num_steps"] * 4,
+                 **dict(cfg_kw, num_envs=num_envs, **config))
+    return cfg, HParams.make(**hp_kw)
+
+
 def _best_time(fn, repeats=3):
     best = float("inf")
     for _ in range(repeats):
