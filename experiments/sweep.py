@@ -10,6 +10,11 @@ after S by the time the last chunk took, programs not yet started once S has pas
 skipped (the first always runs, each for at least one chunk), every run is cut to the
 iterations that all programs reached, and the folder says PARTIAL, with what was planned.
 
+`--save-state` keeps each program's TrainState and metrics under <out>/state/; a PARTIAL
+folder written with it can be continued later by `--resume FOLDER` (from each program's saved
+iteration, to the numbers an uninterrupted run gives; programs that never started run from
+their start), so a sweep longer than one session's or one job's limit goes in pieces.
+
 Compiled programs are kept in JAX's persistent compilation cache (see
 experiments/compile_cache.py; `--cache-dir off` turns it off): a rerun, or the same sweep with
 other `--set` values, loads its program instead of compiling it.
@@ -19,8 +24,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime
+import json
 import os
 import re
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -56,8 +63,42 @@ def _parse(argv):
                    help="JAX's persistent compilation cache: a rerun loads the compiled program "
                         "(default $PPO_JAX_CACHE_DIR, else ~/.cache/ppo_jax/xla; 'off' turns it off)")
     p.add_argument("--save-state", action="store_true",
-                   help="also save each program's final TrainState (orbax) under <out>/state/")
+                   help="also save each program's final TrainState (orbax) and metrics under <out>/state/, "
+                        "so that a PARTIAL folder can be continued with --resume")
+    p.add_argument("--resume", metavar="FOLDER",
+                   help="continue a PARTIAL run folder written with --save-state, with its own plan "
+                        "(writes FOLDER again unless --out is given; implies --save-state)")
     return p.parse_args(argv)
+
+
+PLAN_FLAGS = ("sweep", "preset", "env", "seeds", "steps", "grid", "set", "config")  # what a plan is made of
+
+
+def resume_source(folder, argv) -> tuple[argparse.Namespace, dict]:
+    """The plan's arguments and the old config.json of a folder to continue; ValueError if it can't be.
+
+    argv: the resuming command's own arguments, which may not change the plan.
+    """
+    folder = Path(folder)
+    given = _parse(argv)
+    changed = [f for f in PLAN_FLAGS if getattr(given, f) != getattr(_parse([]), f)]
+    if changed:
+        raise ValueError(f"--resume takes the plan from {folder}/config.json; drop "
+                         + ", ".join("the sweep name" if f == "sweep" else "--" + f for f in changed))
+    if not (folder / "config.json").is_file():
+        raise ValueError(f"--resume {folder}: no config.json there (not a run folder)")
+    old = json.loads((folder / "config.json").read_text())
+    if old.get("complete", True):
+        raise ValueError(f"--resume {folder}: that run is complete; nothing to continue")
+    if not (folder / "state").is_dir():
+        raise ValueError(f"--resume {folder}: no state/ folder; only a run written with --save-state "
+                         "can be continued")
+    bare = [d.name for d in (folder / "state").iterdir() if d.is_dir() and not d.with_name(d.name + ".npz").exists()]
+    if bare:
+        raise ValueError(f"--resume {folder}: state/{bare[0]} has no metrics ({bare[0]}.npz); "
+                         "it was written before --resume existed and cannot be continued")
+    saved = old.get("argv") or shlex.split(old["command"])[3:]  # "python -m experiments.sweep ..."
+    return _parse(saved), old
 
 
 def _listing() -> str:
@@ -178,12 +219,15 @@ def chunk_fits(now: float, last_chunk_s: float, deadline: float | None) -> bool:
     return deadline is None or now + last_chunk_s <= deadline
 
 
-def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=print, deadline=None):
+def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=print, deadline=None,
+                saved: Path | None = None):
     """Train the plan's runs of one program on one task; returns (metrics {name: [r, I]}, timings, state).
 
     deadline: a time.perf_counter() value; no chunk starts that would end after it, judged by
     the time the last chunk took; the first chunk always runs, so I is at least one chunk and
     may be fewer than the config's iterations.
+    saved: a state folder written by `save_program` (from --save-state): training goes on from
+    its state, and the metrics returned begin with its metrics.
     """
     import jax
     from ppo_jax import make_trainer, stack
@@ -201,24 +245,31 @@ def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=prin
     t0 = time.perf_counter()
     init = jax.jit(jax.vmap(trainer.init))
     run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None)), static_argnums=2, donate_argnums=0)
-    state = init(keys, hp)
-    n = chunk_size(cfg.num_iterations, progress)
-    count = cfg.num_iterations // n
+    parts, start = [], 0
+    if saved is None:
+        state = init(keys, hp)
+    else:
+        state, prior = restore_program(saved, jax.eval_shape(init, keys, hp))
+        parts, start = [prior], int(np.shape(prior["env_steps"])[1])
+        log(f"{tag}: resumed from {saved} at iteration {start}")
+    remaining = cfg.num_iterations - start
+    n = chunk_size(remaining, progress) if remaining else 1
+    count = remaining // n
     every = max(1, round(count / max(progress, 1)))  # print about `progress` lines
-    compiled = run.lower(state, hp, n).compile()
+    compiled = run.lower(state, hp, n).compile() if count else None
     compile_s = time.perf_counter() - t0
-    log(f"{tag}: compiled in {compile_s:.1f} s")
+    log(f"{tag}: compiled in {compile_s:.1f} s" if count else f"{tag}: already complete")
 
     variant_of = np.array([p.runs[i]["variant"] for i in index])
-    parts, done, t1, last = [], 0, time.perf_counter(), 0.0
+    done, t1, last = 0, time.perf_counter(), 0.0
     for c in range(count):
         if done and not chunk_fits(time.perf_counter(), last, deadline):
             log(f"{tag}: --max-seconds: the next chunk ({last:.1f} s) would end after the budget; "
-                f"stopped after {done}/{cfg.num_iterations} iterations")
+                f"stopped after {start + done}/{cfg.num_iterations} iterations")
             break
         tc = time.perf_counter()
         state, m = compiled(state, hp)
-        parts.append(jax.device_get(m))
+        parts.append(jax.tree.map(lambda x: np.asarray(x, np.float64), jax.device_get(m)))
         last = time.perf_counter() - tc
         done += n
         if (c + 1) % every and c + 1 < count:
@@ -227,19 +278,48 @@ def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=prin
         final = final_values(np.concatenate([x["episode_return"] for x in parts], axis=1))
         shown = "  ".join(f"{v}: {np.nanmean(final[variant_of == v]):.1f}" for v in labels[:4])
         more = f"  (+{len(labels) - 4} more)" if len(labels) > 4 else ""
-        log(f"  iter {done}/{cfg.num_iterations}  {done * cfg.batch_size:,} steps/run  {elapsed:.1f} s  "
-            f"{done * cfg.batch_size * len(index) / max(elapsed, 1e-9):,.0f} steps/s  | {shown}{more}")
+        log(f"  iter {start + done}/{cfg.num_iterations}  {(start + done) * cfg.batch_size:,} steps/run  "
+            f"{elapsed:.1f} s  {done * cfg.batch_size * len(index) / max(elapsed, 1e-9):,.0f} steps/s  "
+            f"| {shown}{more}")
     train_s = time.perf_counter() - t1
-    metrics = {k: np.concatenate([x[k] for x in parts], axis=1).astype(np.float64) for k in parts[0]}
-    return metrics, {"compile_s": compile_s, "train_s": train_s, "iterations": done,
-                     "env_steps_per_s": done * cfg.batch_size * len(index) / max(train_s, 1e-9)}, state
+    metrics = {k: np.concatenate([x[k] for x in parts], axis=1) for k in parts[0]}
+    timing = {"compile_s": compile_s, "train_s": train_s, "iterations": start + done,
+              "env_steps_per_s": done * cfg.batch_size * len(index) / max(train_s, 1e-9)}
+    if saved is not None:
+        timing["resumed_at"] = start
+    return metrics, timing, state
 
 
-def run_plan(p: Plan, progress: int = 20, log=print, max_seconds=None):
+def save_program(path: Path, state, metrics: dict) -> None:
+    """A program's vmapped TrainState (orbax, folder `path`) and its metrics so far (`path`.npz)."""
+    from ppo_jax import checkpoint
+
+    checkpoint.save(path, state)
+    np.savez(path.with_name(path.name + ".npz"), **metrics)
+
+
+def restore_program(path: Path, like):
+    """(state, metrics) written by save_program; `like` gives the state's structure."""
+    import jax
+    from ppo_jax import checkpoint
+
+    with np.load(path.with_name(path.name + ".npz")) as f:
+        metrics = {k: f[k] for k in f.files}
+    state = jax.device_put(checkpoint.restore(path, like))
+    done = int(np.asarray(state.iteration).reshape(-1)[0])
+    if np.shape(metrics["env_steps"])[1] != done:
+        raise ValueError(f"{path}: the state is at iteration {done} but its metrics hold "
+                         f"{np.shape(metrics['env_steps'])[1]} iterations")
+    return state, metrics
+
+
+def run_plan(p: Plan, progress: int = 20, log=print, max_seconds=None, resume: Path | None = None):
     """Every program of the plan on every task, within max_seconds of wall-clock if given.
 
-    Returns (runs, metrics {name: [R, I]}, timings, states {program name: vmapped TrainState},
-    partial): partial is None when everything ran, else a dict saying what was cut.
+    Returns (runs, metrics {name: [R, I]}, timings, states {program name: (vmapped TrainState,
+    its metrics)}, partial): partial is None when everything ran, else a dict saying what was cut.
+    resume: a run folder's state/ (from --save-state); a program saved there goes on from its
+    saved iteration, one not saved there starts afresh.
     """
     deadline = None if max_seconds is None else time.perf_counter() + max_seconds
     runs, blocks, timings, states, skipped = [], [], {}, {}, []
@@ -250,8 +330,10 @@ def run_plan(p: Plan, progress: int = 20, log=print, max_seconds=None):
             if timings and deadline is not None and time.perf_counter() > deadline:
                 skipped.append(name)
                 continue
-            metrics, timings[name], states[f"{env_name}-{n}"] = run_program(
-                p, env_name, key, progress, log, deadline)
+            saved = resume / f"{env_name}-{n}" if resume is not None else None
+            metrics, timings[name], state = run_program(
+                p, env_name, key, progress, log, deadline, saved if saved and saved.exists() else None)
+            states[f"{env_name}-{n}"] = (state, metrics)
             for j, i in enumerate(index):
                 by_run[i] = {k: v[j] for k, v in metrics.items()}
         runs += [{"run": len(runs) + k, "env": env_name, **p.runs[i]}
@@ -267,16 +349,17 @@ def run_plan(p: Plan, progress: int = 20, log=print, max_seconds=None):
     return runs, metrics, timings, states, partial
 
 
-def _extra(report, states):
+def _extra(report, states, partial=None):
     """The run folder's extra writer: the sweep's own tables, and the final states if asked."""
     def extra(folder, runs, metrics):
         text = report(folder, runs, metrics) if report else ""
         if states:
-            from ppo_jax import checkpoint
-            for name, state in states.items():
-                checkpoint.save(folder / "state" / name, state)
+            for name, (state, program_metrics) in states.items():
+                save_program(folder / "state" / name, state, program_metrics)
             text += ("\nFinal TrainStates (vmapped over the program's runs, in run order): "
-                     f"{', '.join('state/' + n for n in states)}; `ppo_jax.checkpoint.restore`.\n")
+                     f"{', '.join('state/' + n for n in states)} (`ppo_jax.checkpoint.restore`), each "
+                     "with its metrics (`.npz`)"
+                     + ("; `--resume` continues this folder.\n" if partial else ".\n"))
         return text
     return extra
 
@@ -303,27 +386,34 @@ def lapack_warning(env_names, backend: str, jax_version: str) -> str | None:
 
 
 def main(argv=None) -> int:
-    args = _parse(sys.argv[1:] if argv is None else argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = _parse(argv)
     if args.list:
         print(_listing())
         return 0
-    if not args.sweep:
+    if not args.sweep and not args.resume:
         print("name a sweep, or --list to see them:\n" + _listing(), file=sys.stderr)
         return 2
     if args.max_seconds is not None and args.max_seconds <= 0:
         print(f"error: --max-seconds must be > 0, got {args.max_seconds}", file=sys.stderr)
         return 2
+    plan_args, old, plan_argv = args, None, argv
     try:
-        p = plan(args.sweep, args.preset, args.env, args.seeds, args.steps, args.grid,
-                 parse_overrides(args.set, "set"), parse_overrides(args.config, "config"))
+        if args.resume:
+            plan_args, old = resume_source(args.resume, argv)
+            plan_argv = old.get("argv") or shlex.split(old["command"])[3:]
+        p = plan(plan_args.sweep, plan_args.preset, plan_args.env, plan_args.seeds, plan_args.steps,
+                 plan_args.grid, parse_overrides(plan_args.set, "set"), parse_overrides(plan_args.config, "config"))
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    out = Path(args.out or f"runs/{p.sweep.name}-{p.preset_name}-{stamp}")
-    if out.exists() and not args.overwrite:
+    out = Path(args.out or args.resume or f"runs/{p.sweep.name}-{p.preset_name}-{stamp}")
+    replacing_resumed = args.resume and out.resolve() == Path(args.resume).resolve()
+    if out.exists() and not args.overwrite and not replacing_resumed:
         print(f"error: {out} exists; pass --overwrite or another --out", file=sys.stderr)
         return 2
+    save_state = args.save_state or bool(args.resume)
 
     import jax
     cache = compile_cache.enable(args.cache_dir)
@@ -331,14 +421,16 @@ def main(argv=None) -> int:
     note = lapack_warning(p.envs, jax.default_backend(), jax.__version__)
     if note:
         print(note, file=sys.stderr)
-    runs, metrics, timings, states, partial = run_plan(p, args.progress, max_seconds=args.max_seconds)
+    resume = Path(args.resume) / "state" if args.resume else None
+    runs, metrics, timings, states, partial = run_plan(p, args.progress, max_seconds=args.max_seconds,
+                                                       resume=resume)
     title = f"{p.sweep.name} ({p.preset_name})"
     if partial:
         title += (f" — PARTIAL: --max-seconds {args.max_seconds:g} stopped it after "
                   f"{partial['iterations']}/{partial['planned_iterations']} iterations, "
                   f"{partial['runs']}/{partial['planned_runs']} runs")
     config = {
-        "command": "python -m experiments.sweep " + " ".join(sys.argv[1:] if argv is None else argv),
+        "command": "python -m experiments.sweep " + shlex.join(plan_argv), "argv": plan_argv,
         "sweep": p.sweep.name, "preset": p.preset_name, "grid": args.grid, "seeds": p.seeds,
         "envs": list(p.envs),
         "configs": {f"{e} {dict(k)}" if k else e: dataclasses.asdict(c) for (e, k), c in p.configs.items()},
@@ -347,10 +439,17 @@ def main(argv=None) -> int:
         "jax": jax.__version__, "device": str(jax.devices()[0]), "compile_cache": str(cache) if cache else None,
         "date": datetime.datetime.now().isoformat(timespec="seconds"),
     }
+    if old is not None:  # what each earlier command of this run did
+        config["earlier"] = old.get("earlier", []) + [
+            {k: old.get(k) for k in ("command", "resume_command", "timings", "partial", "device", "date")}]
+        config["resume_command"] = "python -m experiments.sweep " + shlex.join(argv)
     folder = write_run_folder(out, config, runs, metrics, list(p.sweep.swept),
-                              title=title, overwrite=args.overwrite,
-                              extra=_extra(p.sweep.report, states if args.save_state else None))
+                              title=title, overwrite=args.overwrite or replacing_resumed,
+                              extra=_extra(p.sweep.report, states if save_state else None, partial))
     print(f"\nwrote {folder}/ (metrics.csv, summary.md, config.json, plots)\n")
+    if partial:
+        print(f"to continue it: python -m experiments.sweep --resume {shlex.quote(str(folder))}\n" if save_state
+              else "(a PARTIAL run written with --save-state can be continued later with --resume)\n")
     print((folder / "summary.md").read_text())
     return 0
 

@@ -24,8 +24,9 @@ def save(path, state) -> Path:
 
 
 def restore(path, like):
-    """Read a state written by `save`, with the structure, shapes and dtypes of `like`."""
-    target = jax.tree.map(lambda x: np.zeros(x.shape, x.dtype), _arrays(like))
+    """Read a state written by `save`, with the structure, shapes and dtypes of `like`
+    (arrays, or `jax.ShapeDtypeStruct`s such as `jax.eval_shape` gives)."""
+    target = jax.tree.map(lambda x: np.zeros(x.shape, x.dtype), jax.eval_shape(_arrays, like))
     with ocp.StandardCheckpointer() as ckpt:
         raw = ckpt.restore(Path(path).absolute(), target)
     return jax.tree.map(lambda r, x: jax.random.wrap_key_data(r) if jax.dtypes.issubdtype(x.dtype, jax.dtypes.prng_key)

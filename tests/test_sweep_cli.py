@@ -1,5 +1,6 @@
 """The main job end to end on a tiny budget, and its refusals of bad input."""
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -98,6 +99,44 @@ def test_max_seconds_writes_a_marked_partial_folder(tiny_run, tmp_path):
     first = np.isin(full["env_steps"], [512, 1024])
     np.testing.assert_allclose(part["episode_return"], full["episode_return"][first], rtol=1e-6)
     assert json.loads((tiny_run / "config.json").read_text())["complete"] is True
+
+
+def test_resume_continues_a_partial_folder_to_the_uninterrupted_numbers(tiny_run, tmp_path):
+    """Cut after the first chunk with --save-state, then --resume: the folder is replaced by the
+    complete run, whose metrics.csv is byte for byte the uninterrupted run's (other chunk sizes)."""
+    out = tmp_path / "cut"
+    _cli(["outer_lr", "--preset", "tiny", "--out", str(out), "--progress", "4", "--max-seconds", "1e-6",
+          "--save-state"])
+    assert json.loads((out / "config.json").read_text())["partial"]["iterations"] == 2
+    assert {"cartpole-0", "cartpole-0.npz"} <= {p.name for p in (out / "state").iterdir()}
+    _cli(["--resume", str(out), "--progress", "3"])
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["complete"] is True and cfg["timings"]["cartpole"]["resumed_at"] == 2
+    assert cfg["earlier"][0]["partial"]["iterations"] == 2 and "--resume" in cfg["resume_command"]
+    assert "PARTIAL" not in (out / "summary.md").read_text().splitlines()[0]
+    assert (out / "metrics.csv").read_bytes() == (tiny_run / "metrics.csv").read_bytes()
+
+
+def test_resume_refuses_what_it_cannot_continue(tiny_run, tmp_path, capsys, monkeypatch):
+    import jax
+
+    def no_compile(*a, **k):
+        raise AssertionError("compiled despite bad input")
+
+    monkeypatch.setattr(jax, "jit", no_compile)
+    stateless = tmp_path / "stateless"
+    shutil.copytree(tiny_run, stateless)
+    cfg = json.loads((stateless / "config.json").read_text())
+    (stateless / "config.json").write_text(json.dumps({**cfg, "complete": False}))
+    for argv, message in [
+        (["--resume", str(tiny_run)], "that run is complete; nothing to continue"),
+        (["--resume", str(stateless)], "no state/ folder; only a run written with --save-state can be continued"),
+        (["--resume", str(tmp_path / "nope")], "no config.json there"),
+        (["outer_lr", "--resume", str(stateless), "--preset", "quick", "--set", "lr=1e-3"],
+         "takes the plan from " + str(stateless) + "/config.json; drop the sweep name, --preset, --set"),
+    ]:
+        assert sweep.main(argv) == 2
+        assert message in capsys.readouterr().err, argv
 
 
 def test_a_chunk_starts_only_if_it_would_end_within_max_seconds():
