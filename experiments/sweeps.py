@@ -163,10 +163,12 @@ SWEEPS: dict[str, Sweep] = {
         name="early_stop",
         description=("An Empirical Investigation of Early Stopping Optimizations in PPO: K ∈ {4,10,20,"
                      "40,80} × d_target ∈ {0.015,0.02,0.025,0.03,0.05} × {PPO, KLE-Stop, KLE-Rollback}, "
-                     "every code-level optimization on; Tables 1-2 and Fig. 1"),
+                     "every code-level optimization on, KL by k1 as in the paper's code; Tables 1-2 and Fig. 1"),
         variants=_early_stop_variants(KS, D_TARGETS),
         swept=("epochs", "kl_mode", "kl_target"),
-        config={"num_epochs": max(KS), "kl_estimator": "analytic"},
+        # k1 (mean of log π_old − log π over the last minibatch's actions), as the paper's code
+        # measured it: on Pendulum (README, "Measured") the analytic KL stops far later.
+        config={"num_epochs": max(KS), "kl_estimator": "k1"},
         report=_report("early_stop"),
         presets={
             "quick": Preset(
