@@ -74,14 +74,15 @@ def _parse(argv):
 PLAN_FLAGS = ("sweep", "preset", "env", "seeds", "steps", "grid", "set", "config")  # what a plan is made of
 
 
-def resume_source(folder, argv) -> tuple[argparse.Namespace, dict]:
-    """The plan's arguments and the old config.json of a folder to continue; ValueError if it can't be.
+def resume_source(folder, argv) -> tuple[list[str], dict]:
+    """The plan's command-line arguments and the old config.json of a folder to continue;
+    ValueError if it can't be.
 
     argv: the resuming command's own arguments, which may not change the plan.
     """
     folder = Path(folder)
-    given = _parse(argv)
-    changed = [f for f in PLAN_FLAGS if getattr(given, f) != getattr(_parse([]), f)]
+    given, defaults = _parse(argv), _parse([])
+    changed = [f for f in PLAN_FLAGS if getattr(given, f) != getattr(defaults, f)]
     if changed:
         raise ValueError(f"--resume takes the plan from {folder}/config.json; drop "
                          + ", ".join("the sweep name" if f == "sweep" else "--" + f for f in changed))
@@ -97,8 +98,7 @@ def resume_source(folder, argv) -> tuple[argparse.Namespace, dict]:
     if bare:
         raise ValueError(f"--resume {folder}: state/{bare[0]} has no metrics ({bare[0]}.npz); "
                          "it was written before --resume existed and cannot be continued")
-    saved = old.get("argv") or shlex.split(old["command"])[3:]  # "python -m experiments.sweep ..."
-    return _parse(saved), old
+    return old.get("argv") or shlex.split(old["command"])[3:], old  # "python -m experiments.sweep ..."
 
 
 def _listing() -> str:
@@ -400,8 +400,8 @@ def main(argv=None) -> int:
     plan_args, old, plan_argv = args, None, argv
     try:
         if args.resume:
-            plan_args, old = resume_source(args.resume, argv)
-            plan_argv = old.get("argv") or shlex.split(old["command"])[3:]
+            plan_argv, old = resume_source(args.resume, argv)
+            plan_args = _parse(plan_argv)
         p = plan(plan_args.sweep, plan_args.preset, plan_args.env, plan_args.seeds, plan_args.steps,
                  plan_args.grid, parse_overrides(plan_args.set, "set"), parse_overrides(plan_args.config, "config"))
     except ValueError as e:
