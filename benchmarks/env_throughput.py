@@ -35,8 +35,10 @@ import numpy as np
 import envs
 from experiments.report import write_atomic
 
-FAITHFUL = ["reacher", "pusher", "thrower", "striker", "inverted_pendulum", "inverted_double_pendulum",
-            "halfcheetah", "hopper", "swimmer", "walker2d", "ant", "humanoid"]
+# Pusher, Thrower and Striker come last: on a 2-core CPU they stepped 500 to 2,200 times slower
+# than Hopper (README), so a run cut off by a time limit still has the other tasks.
+FAITHFUL = ["reacher", "inverted_pendulum", "inverted_double_pendulum", "halfcheetah", "hopper", "swimmer",
+            "walker2d", "ant", "humanoid", "pusher", "thrower", "striker"]
 BRAX = ["brax_ant", "brax_hopper", "brax_humanoid"]
 
 
