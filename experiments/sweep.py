@@ -95,10 +95,10 @@ def resume_source(folder, argv) -> tuple[list[str], dict]:
         raise ValueError(f"--resume {folder}: no state/ folder; only a run written with --save-state "
                          "can be continued")
     bare = [d.name for d in (folder / "state").iterdir() if d.is_dir() and not d.with_name(d.name + ".npz").exists()]
-    if bare:
-        raise ValueError(f"--resume {folder}: state/{bare[0]} has no metrics ({bare[0]}.npz); "
-                         "it was written before --resume existed and cannot be continued")
-    return old.get("argv") or shlex.split(old["command"])[3:], old  # "python -m experiments.sweep ..."
+    if bare or "argv" not in old:  # both came with --resume
+        what = f"state/{bare[0]} has no metrics ({bare[0]}.npz)" if bare else "config.json has no argv"
+        raise ValueError(f"--resume {folder}: {what}; it was written before --resume existed and cannot be continued")
+    return old["argv"], old
 
 
 def _listing() -> str:
