@@ -193,7 +193,9 @@ class Striker(MjxTask):
         nv = self.init_qvel.shape[0]
         qvel = (self.init_qvel + uniform(kv, (nv,), 0.1)).at[7:].set(0.0)
         data = self.set_state(qpos, qvel)
-        memory = (jnp.zeros((), bool), jnp.zeros(3), jnp.full((), jnp.inf))  # striked, where, least dist
+        # striked, where, least dist; `zeros + inf`, not `full((), inf)`: a weak-typed leaf here
+        # would turn strong after a step, and a jitted caller would compile a second time
+        memory = (jnp.zeros((), bool), jnp.zeros(3), jnp.zeros(()) + jnp.inf)
         return self.start(key, data, self.observe(data), {"reward_dist": 0.0, "reward_ctrl": 0.0}, memory)
 
     def step(self, state: EnvState, action) -> EnvState:

@@ -221,7 +221,8 @@ def _make_rollout(name: str, steps: int = T, **options) -> Rollout:
     actions, clipped = _actions(task, steps)
     run = _rollout_fn(task)
     key = jax.random.key(42)
-    first, last, pre, out = jax.device_get(run(key, actions))
+    first, last, pre, out = run(key, actions)  # first and last kept as jax arrays: weak types
+    pre, out = jax.device_get((pre, out))
     _, _, _, out_clipped = jax.device_get(run(key, clipped))
     return Rollout(task, actions, clipped, first, last, pre, out, out_clipped)
 
@@ -293,7 +294,8 @@ def test_matches_reference_running_free(rollout):
 
 def test_random_rollout_is_sound(rollout):
     """Finite throughout; actions clipped; the state fits EpisodeWrapper (reset and step give
-    the same pytree, so auto-reset can select between them); sizes as declared."""
+    the same pytree, so auto-reset can select between them) and a jitted caller (the same
+    weak types too, else a second call with a stepped state compiles again); sizes as declared."""
     name, r = rollout
     for key in ("obs", "reward", "termination"):
         assert np.all(np.isfinite(r.out[key])), f"{name}: {key} not finite"
@@ -301,7 +303,7 @@ def test_random_rollout_is_sound(rollout):
     assert np.any(r.actions != r.clipped), name
     jax.tree.map(np.testing.assert_array_equal, r.out, r.out_clipped)
     def layout(state):
-        return jax.tree.map(lambda x: (x.shape, x.dtype), state)
+        return jax.tree.map(lambda x: (x.shape, x.dtype, jax.typeof(x).weak_type), state)
     assert jax.tree.structure(r.first) == jax.tree.structure(r.last), name
     assert layout(r.first) == layout(r.last), name
     assert r.out["obs"].shape == (T, r.task.observation_size) and r.out["obs"].dtype == np.float32
