@@ -6,7 +6,37 @@ Gymnasium task, its Gymnasium id. `brax_*` are Brax's own MJX tasks, as Brax def
 """
 from __future__ import annotations
 
-from envs.core import Env, EnvState
+import importlib.metadata
+import os
+
+
+def _cpu_loop_emitter():
+    """Ask XLA's CPU compiler for its loop emitter instead of its fusion emitters, unless
+    XLA_FLAGS already names `xla_cpu_use_fusion_emitters` (set it to true to opt out).
+
+    Under jaxlib 0.10 the fusion emitters make MJX's forward kinematics cost about three times
+    more per level of the body tree past depth 5 (`benchmarks/kinematic_chain.py`; they seem to
+    recompute each level inside the fused loops of the levels below it), and the arm tasks, 10 bodies deep
+    (Pusher, Thrower, Striker), stepped hundreds of times slower than with the loop emitter
+    (README, Environments). XLA reads the flag when JAX starts its first backend, so it takes
+    effect only where `envs` (or ppo_jax, which imports it) is imported before any JAX array
+    is made; GPU compiles ignore it. Other jaxlib versions are left alone: XLA aborts on
+    a flag it does not know, and this one is checked on 0.10 only.
+    """
+    flags = os.environ.get("XLA_FLAGS", "")
+    if "xla_cpu_use_fusion_emitters" in flags:
+        return
+    try:
+        version = tuple(int(part) for part in importlib.metadata.version("jaxlib").split(".")[:2])
+    except (importlib.metadata.PackageNotFoundError, ValueError):
+        return
+    if version == (0, 10):
+        os.environ["XLA_FLAGS"] = f"{flags} --xla_cpu_use_fusion_emitters=false".strip()
+
+
+_cpu_loop_emitter()
+
+from envs.core import Env, EnvState  # noqa: E402  (after the flag: importing may start JAX)
 from envs.wrappers import EpisodeWrapper
 
 

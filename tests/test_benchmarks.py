@@ -23,6 +23,15 @@ def test_env_throughput_row(wrapped):
     assert row["env_steps_per_s"] == pytest.approx(4 * 3 / row["best_run_s"])
 
 
+def test_kinematic_chain_row():
+    bench = _load("kinematic_chain")
+    mj_model = bench.mujoco.MjModel.from_xml_string(bench.chain_xml(3))
+    assert (mj_model.nbody, mj_model.njnt) == (4, 3)  # the world and a chain of three
+    assert list(mj_model.body_parentid) == [0, 0, 1, 2]
+    row = bench.kinematics_time(3, repeats=2)
+    assert row["depth"] == 3 and row["compile_s"] > 0 and row["call_s"] > 0 and row["hlo_lines"] > 0
+
+
 def test_vmapped_orthogonal_inits_finish(capsys):
     """Eight independent vmapped QRs per program, in a child process: flax's initializer never
     finished on the 2-core CPU under jaxlib 0.10.2 (`benchmarks/lapack_deadlock.py flax`: 0/10

@@ -325,6 +325,22 @@ def test_registry_matches_reference_spec(name):
     np.testing.assert_allclose(np.broadcast_to(env.action_high, (env.action_size,)), genv.action_space.high)
 
 
+@pytest.mark.parametrize("jaxlib, before, after", [
+    ("0.10.2", None, "--xla_cpu_use_fusion_emitters=false"),
+    ("0.10.2", "--xla_dump_to=/tmp/x", "--xla_dump_to=/tmp/x --xla_cpu_use_fusion_emitters=false"),
+    ("0.10.2", "--xla_cpu_use_fusion_emitters=true", "--xla_cpu_use_fusion_emitters=true"),
+    ("0.9.1", None, None), ("0.12.0", "--xla_dump_to=/tmp/x", "--xla_dump_to=/tmp/x")])
+def test_cpu_loop_emitter_flag(monkeypatch, jaxlib, before, after):
+    """Added to XLA_FLAGS under jaxlib 0.10 only, and never over the user's own setting."""
+    monkeypatch.setattr(envs.importlib.metadata, "version", lambda name: {"jaxlib": jaxlib}[name])
+    if before is None:
+        monkeypatch.delenv("XLA_FLAGS", raising=False)
+    else:
+        monkeypatch.setenv("XLA_FLAGS", before)
+    envs._cpu_loop_emitter()
+    assert os.environ.get("XLA_FLAGS") == after
+
+
 def test_episode_wrapper_vmapped_on_mjx():
     """Auto-reset, time limit and vmap through MJX (one small task: compiling costs)."""
     limit, steps, num_envs = 8, 30, 3
