@@ -1,17 +1,19 @@
 """Cost of MJX's forward kinematics against the depth of the body tree, on one device.
 
-    python benchmarks/kinematic_chain.py [--depths 2,4,6,7,8,9,10] [--repeats 20] [--out DIR]
+    python benchmarks/kinematic_chain.py [--depths 2,4,6,7,8,9,10]
+                                         [--tasks hopper,humanoid,pusher,thrower,striker]
+                                         [--repeats 20] [--out DIR]
 
-Each model is a chain of `depth` hinged capsules, every body the child of the one before
-(Pusher's, Thrower's and Striker's trees are 10 bodies deep, Hopper's 4, Humanoid's 6).
-For each depth: `mjx.kinematics` jitted
-on one unbatched state, its compile timed apart, then the median of --repeats calls. The
-compiled program's operation count is reported too.
+Two kinds of model: a chain of `depth` hinged capsules, every body the child of the one
+before; and the MJX tasks' own models (Pusher's, Thrower's and Striker's trees are 10 bodies
+deep, Hopper's and Ant's 4, Humanoid's 6; `--tasks ''` for none). For each model,
+`mjx.kinematics` is jitted on one unbatched state, its compile timed apart, then the median
+of --repeats calls; the compiled program's line count is reported too.
 
-Under jaxlib 0.10 on a CPU, XLA's fusion emitters made the time grow about threefold per level
-past depth 5; the loop emitter (`import envs` selects it there, see envs/__init__.py) keeps it
-flat. Compare the two with XLA_FLAGS=--xla_cpu_use_fusion_emitters=true against the default.
-Prints a table; writes kinematic_chain.json to --out (default $OUT, else runs/).
+Under jaxlib 0.10 XLA's CPU fusion emitters make deep trees far dearer than the loop emitter
+that `import envs` selects there (envs/__init__.py); compare the default with
+XLA_FLAGS=--xla_cpu_use_fusion_emitters=true. Prints a table; writes kinematic_chain.json to
+--out (default $OUT, else runs/).
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ import os
 import time
 from pathlib import Path
 
-import envs  # noqa: F401  (first: it sets the XLA flag that this benchmark is about)
+import envs  # first: importing it sets the XLA flag that this benchmark is about
 import jax
 import mujoco
 import numpy as np
@@ -38,9 +40,17 @@ def chain_xml(depth: int) -> str:
     return f"<mujoco><worldbody>{opening}{'</body>' * depth}</worldbody></mujoco>"
 
 
-def kinematics_time(depth: int, repeats: int) -> dict:
-    """Compile and median call time (s) of jitted `mjx.kinematics` on a `depth`-link chain."""
-    model = mjx.put_model(mujoco.MjModel.from_xml_string(chain_xml(depth)))
+def tree_depth(mj_model: mujoco.MjModel) -> int:
+    """Bodies on the longest path from the world body to a leaf (the world not counted)."""
+    depth = [0] * mj_model.nbody
+    for body in range(1, mj_model.nbody):  # MuJoCo numbers a parent before its children
+        depth[body] = depth[mj_model.body_parentid[body]] + 1
+    return max(depth)
+
+
+def kinematics_time(mj_model: mujoco.MjModel, repeats: int) -> dict:
+    """Compile and median call time (s) of jitted `mjx.kinematics` on `mj_model`."""
+    model = mjx.put_model(mj_model)
     data = mjx.make_data(model)
     fn = jax.jit(lambda d: mjx.kinematics(model, d))
     t = time.perf_counter()
@@ -52,33 +62,41 @@ def kinematics_time(depth: int, repeats: int) -> dict:
         t = time.perf_counter()
         jax.block_until_ready(compiled(data))
         calls.append(time.perf_counter() - t)
-    hlo = compiled.as_text()
-    return {"depth": depth, "compile_s": compile_s, "call_s": float(np.median(calls)),
-            "hlo_lines": hlo.count("\n")}
+    return {"depth": tree_depth(mj_model), "bodies": mj_model.nbody - 1, "compile_s": compile_s,
+            "call_s": float(np.median(calls)), "hlo_lines": compiled.as_text().count("\n")}
 
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--depths", default="2,4,6,7,8,9,10", help="comma-separated chain depths")
+    p.add_argument("--depths", default="2,4,6,7,8,9,10", help="comma-separated chain depths ('' for none)")
+    p.add_argument("--tasks", default="hopper,humanoid,pusher,thrower,striker",
+                   help="comma-separated Gymnasium-faithful MJX tasks ('' for none)")
     p.add_argument("--repeats", type=int, default=20)
     p.add_argument("--out", default=os.environ.get("OUT") or "runs")
     args = p.parse_args(argv)
     try:
-        depths = [int(d) for d in args.depths.split(",")]
+        depths = [int(d) for d in args.depths.split(",") if d.strip()]
     except ValueError:
         p.error(f"--depths {args.depths!r}: expected comma-separated integers, e.g. 2,4,8")
-    if min(depths) < 1 or args.repeats < 1:
+    if any(d < 1 for d in depths) or args.repeats < 1:
         p.error(f"--depths must all be >= 1 and --repeats >= 1, got {args.depths!r} and {args.repeats}")
+    tasks = [envs.canonical(t) for t in args.tasks.split(",") if t.strip()]  # unknown names fail here
+    bad = [t for t in tasks if envs.backend(t) != "mjx" or t.startswith(("brax_", "soccer_"))]
+    if bad:
+        p.error(f"--tasks: {', '.join(bad)} not Gymnasium-faithful MJX tasks (e.g. hopper, pusher)")
 
+    models = [(f"chain {d}", lambda d=d: mujoco.MjModel.from_xml_string(chain_xml(d))) for d in depths]
+    models += [(t, lambda t=t: envs.make(t).env.mj_model) for t in tasks]
     device = jax.devices()[0]
     flags = os.environ.get("XLA_FLAGS", "")
     print(f"device: {device.platform} {device.device_kind}; XLA_FLAGS={flags!r}; median of {args.repeats} calls")
-    print(f"{'depth':>5}{'call ms':>12}{'compile s':>11}{'HLO lines':>11}")
+    print(f"{'model':<12}{'depth':>6}{'call ms':>11}{'compile s':>11}{'HLO lines':>11}")
     rows = []
-    for depth in depths:
-        row = kinematics_time(depth, args.repeats)
+    for name, build in models:
+        row = {"model": name, **kinematics_time(build(), args.repeats)}
         rows.append(row)
-        print(f"{depth:>5}{row['call_s'] * 1e3:>12.3f}{row['compile_s']:>11.2f}{row['hlo_lines']:>11}", flush=True)
+        print(f"{name:<12}{row['depth']:>6}{row['call_s'] * 1e3:>11.3f}{row['compile_s']:>11.2f}"
+              f"{row['hlo_lines']:>11}", flush=True)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
