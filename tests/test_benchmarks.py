@@ -28,8 +28,10 @@ def test_kinematic_chain_row():
     mj_model = bench.mujoco.MjModel.from_xml_string(bench.chain_xml(3))
     assert (mj_model.nbody, mj_model.njnt) == (4, 3)  # the world and a chain of three
     assert list(mj_model.body_parentid) == [0, 0, 1, 2]
-    row = bench.kinematics_time(3, repeats=2)
-    assert row["depth"] == 3 and row["compile_s"] > 0 and row["call_s"] > 0 and row["hlo_lines"] > 0
+    assert bench.tree_depth(mj_model) == 3
+    row = bench.kinematics_time(mj_model, repeats=2)
+    assert row["depth"] == 3 and row["bodies"] == 3
+    assert row["compile_s"] > 0 and row["call_s"] > 0 and row["hlo_lines"] > 0
 
 
 def test_vmapped_orthogonal_inits_finish(capsys):
