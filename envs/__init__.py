@@ -14,14 +14,14 @@ def _cpu_loop_emitter():
     """Ask XLA's CPU compiler for its loop emitter instead of its fusion emitters, unless
     XLA_FLAGS already names `xla_cpu_use_fusion_emitters` (set it to true to opt out).
 
-    Under jaxlib 0.10 the fusion emitters make MJX's forward kinematics cost about three times
-    more per level of the body tree past depth 5 (`benchmarks/kinematic_chain.py`; they seem to
-    recompute each level inside the fused loops of the levels below it), and the arm tasks, 10 bodies deep
-    (Pusher, Thrower, Striker), stepped hundreds of times slower than with the loop emitter
-    (README, Environments). XLA reads the flag when JAX starts its first backend, so it takes
-    effect only where `envs` (or ppo_jax, which imports it) is imported before any JAX array
-    is made; GPU compiles ignore it. Other jaxlib versions are left alone: XLA aborts on
-    a flag it does not know, and this one is checked on 0.10 only.
+    Under jaxlib 0.10 the fusion emitters make MJX's forward kinematics of deep body trees far
+    dearer (they seem to recompute each level inside the fused loops of the levels below it):
+    45 to 61 ms against 0.7 ms for the 10-deep trees of Pusher, Thrower and Striker, whose steps
+    slowed hundreds of times over (`benchmarks/kinematic_chain.py`; README, Environments).
+    XLA reads the flag when JAX starts its first backend, so it takes effect only where `envs`
+    (or ppo_jax, which imports it) is imported before any JAX array is made; it concerns the CPU
+    compiler only. Other jaxlib versions are left alone: XLA aborts on a flag it does not know, and
+    jaxlib 0.11.2 does not know this one.
     """
     flags = os.environ.get("XLA_FLAGS", "")
     if "xla_cpu_use_fusion_emitters" in flags:
