@@ -35,8 +35,10 @@ import numpy as np
 import envs
 from experiments.report import write_atomic
 
-# Pusher, Thrower and Striker come last: on a 2-core CPU they stepped 500 to 2,200 times slower
-# than Hopper (README), so a run cut off by a time limit still has the other tasks.
+# Pusher, Thrower and Striker come last, so that a run cut off by a time limit still has the other
+# tasks: under XLA's CPU fusion emitters (jaxlib 0.10; `import envs` now selects the loop emitter,
+# see envs/__init__.py) they stepped hundreds of times slower than Hopper, and their cost under
+# jaxlib 0.11 and on a GPU is not measured.
 FAITHFUL = ["reacher", "inverted_pendulum", "inverted_double_pendulum", "halfcheetah", "hopper", "swimmer",
             "walker2d", "ant", "humanoid", "pusher", "thrower", "striker"]
 BRAX = ["brax_ant", "brax_hopper", "brax_humanoid"]
