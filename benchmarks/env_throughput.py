@@ -1,16 +1,19 @@
 """Raw physics throughput of the MJX tasks: env steps/s at N parallel envs, random actions.
 
     python benchmarks/env_throughput.py [TASK ...] [--envs 4096] [--steps 100] [--repeats 3]
-                                        [--wrapped] [--opt NAME=VALUE ...] [--out DIR]
+                                        [--wrapped] [--opt NAME=VALUE ...] [--compile-workers N]
+                                        [--out DIR]
 
 TASK: registry names (default: every Gymnasium-faithful MJX task); `brax_ant`, `brax_hopper`,
 `brax_humanoid` (Brax's own MJX envs) may be added to compare with Brax's anchor figures.
 Each task: `jax.vmap` over N envs of its step (the task alone; with --wrapped, through
 EpisodeWrapper's time limit and auto-reset, with one `refresh` per scan as a rollout does),
-actions uniform in the control range, a jitted
-`lax.scan` of --steps steps; the first call (compile + one run) is timed apart, then the
-best of --repeats runs. The Gymnasium-faithful tasks keep their XML's solver settings
-(Newton, up to 100 iterations, 50 line-search steps); `--opt iterations=1 --opt
+actions uniform in the control range, a jitted `lax.scan` of --steps steps. Tracing, compiling
+and the first run are timed apart, then the best of --repeats runs. With --compile-workers N > 1
+every task is traced first and compiled in N threads before any is timed (an MJX compile is
+mostly single-threaded host work, so this saves minutes on a many-core GPU host; a task's
+compile time then overlaps the others'). The Gymnasium-faithful tasks keep their XML's solver
+settings (Newton, up to 100 iterations, 50 line-search steps); `--opt iterations=1 --opt
 ls_iterations=4` sets MuJoCo options as Brax's Ant and Humanoid do, for a like-for-like
 comparison (the tasks are then no longer Gymnasium's; brax_* tasks ignore --opt). Prints a
 table; writes env_throughput.json to --out (default $OUT, else runs/) after each task,
@@ -25,6 +28,7 @@ import json
 import os
 import platform
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import jax
@@ -60,12 +64,12 @@ def _physics(name: str, wrapped: bool, options: dict):
     return task, jnp.asarray(low), jnp.asarray(high)
 
 
-def throughput(name: str, num_envs: int, steps: int, repeats: int, wrapped: bool = False,
-               options: dict | None = None) -> dict:
-    """Env steps/s of `name` at `num_envs` envs: compile timed apart, best of `repeats`."""
+def prepare(name: str, num_envs: int, steps: int, wrapped: bool = False, options: dict | None = None) -> dict:
+    """Trace and lower `name`'s reset and roll at `num_envs` envs; nothing is compiled yet."""
     options = {} if name.startswith("brax_") else dict(options or {})
     task, low, high = _physics(name, wrapped, options)
-    reset, step = jax.vmap(task.reset), jax.vmap(task.step)
+    reset = jax.jit(jax.vmap(task.reset))
+    step = jax.vmap(task.step)
 
     @jax.jit
     def roll(state, key):
@@ -77,19 +81,40 @@ def throughput(name: str, num_envs: int, steps: int, repeats: int, wrapped: bool
         return jax.lax.scan(body, state, jax.random.split(key, steps))[0]
 
     t = time.perf_counter()
-    state = jax.block_until_ready(jax.jit(reset)(jax.random.split(jax.random.key(0), num_envs)))
-    reset_s = time.perf_counter() - t
+    keys = jax.random.split(jax.random.key(0), num_envs)
+    lowered = (reset.lower(keys), roll.lower(jax.eval_shape(reset, keys), jax.random.key(1)))
+    return {"env": name, "num_envs": num_envs, "steps": steps, "wrapped": wrapped, "options": options,
+            "keys": keys, "lowered": lowered, "lower_s": time.perf_counter() - t}
+
+
+def compile_prepared(job: dict) -> dict:
+    """Compile a `prepare`d task's two programs in place; XLA releases the GIL, so threads overlap."""
+    t = time.perf_counter()
+    job["compiled"] = tuple(lowered.compile() for lowered in job.pop("lowered"))
+    job["compile_s"] = time.perf_counter() - t
+    return job
+
+
+def measure(job: dict, repeats: int) -> dict:
+    """Env steps/s of a compiled task: the first run timed apart, then the best of `repeats`."""
+    reset, roll = job.pop("compiled")
+    state = jax.block_until_ready(reset(job.pop("keys")))
     t = time.perf_counter()
     state = jax.block_until_ready(roll(state, jax.random.key(1)))
-    first_s = time.perf_counter() - t
+    job["first_run_s"] = time.perf_counter() - t
     best = float("inf")
     for i in range(repeats):
         t = time.perf_counter()
         jax.block_until_ready(roll(state, jax.random.key(2 + i)))
         best = min(best, time.perf_counter() - t)
-    return {"env": name, "num_envs": num_envs, "steps": steps, "wrapped": wrapped, "options": options,
-            "reset_compile_s": reset_s, "compile_and_first_run_s": first_s, "best_run_s": best,
-            "env_steps_per_s": num_envs * steps / best}
+    job.update(best_run_s=best, env_steps_per_s=job["num_envs"] * job["steps"] / best)
+    return job
+
+
+def throughput(name: str, num_envs: int, steps: int, repeats: int, wrapped: bool = False,
+               options: dict | None = None) -> dict:
+    """Env steps/s of `name` at `num_envs` envs: compile timed apart, best of `repeats`."""
+    return measure(compile_prepared(prepare(name, num_envs, steps, wrapped, options)), repeats)
 
 
 def main(argv=None):
@@ -101,6 +126,8 @@ def main(argv=None):
     p.add_argument("--wrapped", action="store_true", help="time EpisodeWrapper's step, not the task's")
     p.add_argument("--opt", action="append", default=[], metavar="NAME=VALUE",
                    help="MuJoCo option for the faithful tasks, e.g. iterations=1 (repeatable)")
+    p.add_argument("--compile-workers", type=int, default=1, metavar="N",
+                   help="compile up to N tasks at once in threads before timing any (default 1: one by one)")
     p.add_argument("--out", default=os.environ.get("OUT") or "runs")
     args = p.parse_args(argv)
     options = {}
@@ -113,14 +140,14 @@ def main(argv=None):
     bad = [n for n in names if envs.backend(n) != "mjx"]
     if bad:
         p.error(f"not MJX tasks: {', '.join(bad)}; choose from {', '.join(FAITHFUL + BRAX)}")
-    for flag in ("envs", "steps", "repeats"):
+    for flag in ("envs", "steps", "repeats", "compile_workers"):
         if getattr(args, flag) < 1:
-            p.error(f"--{flag} must be >= 1, got {getattr(args, flag)}")
+            p.error(f"--{flag.replace('_', '-')} must be >= 1, got {getattr(args, flag)}")
 
     device = jax.devices()[0]
     print(f"device: {device.platform} {device.device_kind}; {args.envs} envs x {args.steps} steps, "
           f"best of {args.repeats}{', wrapped' if args.wrapped else ''}{f', options {options}' if options else ''}")
-    print(f"{'task':<26}{'steps/s':>14}{'best run s':>12}{'compile+run s':>15}{'reset s':>10}")
+    print(f"{'task':<26}{'steps/s':>14}{'best run s':>12}{'first run s':>13}{'compile s':>11}{'lower s':>9}")
     rows = []
     result = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
               "device": f"{device.platform} {device.device_kind}", "host": platform.node(),
@@ -128,11 +155,21 @@ def main(argv=None):
               "complete": False, "results": rows}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    for name in names:
-        row = throughput(name, args.envs, args.steps, args.repeats, args.wrapped, options)
+    if args.compile_workers > 1:  # trace here, compile in threads, then time one by one on an idle card
+        t = time.perf_counter()
+        jobs = [prepare(name, args.envs, args.steps, args.wrapped, options) for name in names]
+        with ThreadPoolExecutor(args.compile_workers) as pool:
+            jobs = list(pool.map(compile_prepared, jobs))
+        result["parallel_compile_wall_s"] = time.perf_counter() - t
+        print(f"traced and compiled {len(jobs)} tasks in {result['parallel_compile_wall_s']:.1f} s "
+              f"({args.compile_workers} compile threads; each task's compile s below overlaps the others)")
+    else:
+        jobs = (compile_prepared(prepare(name, args.envs, args.steps, args.wrapped, options)) for name in names)
+    for job in jobs:
+        row = measure(job, args.repeats)
         rows.append(row)
-        print(f"{name:<26}{row['env_steps_per_s']:>14,.0f}{row['best_run_s']:>12.3f}"
-              f"{row['compile_and_first_run_s']:>15.1f}{row['reset_compile_s']:>10.1f}", flush=True)
+        print(f"{row['env']:<26}{row['env_steps_per_s']:>14,.0f}{row['best_run_s']:>12.3f}"
+              f"{row['first_run_s']:>13.2f}{row['compile_s']:>11.1f}{row['lower_s']:>9.1f}", flush=True)
         # after every task, so that a run stopped part-way keeps what it measured ("complete": false)
         write_atomic(out / "env_throughput.json", json.dumps(result, indent=2))
     result["complete"] = True

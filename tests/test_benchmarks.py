@@ -1,6 +1,7 @@
 """The GPU benchmarks' measuring functions run end to end at a toy size on the CPU (no timing
 is checked: the figures come from running them on a GPU)."""
 import importlib.util
+import json
 import math
 from pathlib import Path
 
@@ -46,3 +47,15 @@ def test_sweep_run_row():
     row = _load("throughput").sweep_run("cartpole", runs=2, iterations=1)
     assert row["runs"] == 2 and row["total_envs"] == 128
     assert row["compile_s"] > 0 and math.isfinite(row["env_steps_per_s"]) and row["env_steps_per_s"] > 0
+
+
+def test_env_throughput_parallel_compile(tmp_path, capsys):
+    """--compile-workers: trace all, compile in threads, then time; the JSON ends complete."""
+    _load("env_throughput").main(["inverted_pendulum", "--envs", "2", "--steps", "2", "--repeats", "1",
+                                  "--compile-workers", "2", "--out", str(tmp_path)])
+    result = json.loads((tmp_path / "env_throughput.json").read_text())
+    assert result["complete"] and result["parallel_compile_wall_s"] > 0
+    (row,) = result["results"]
+    assert row["env"] == "inverted_pendulum" and row["compile_s"] > 0 and row["lower_s"] > 0
+    assert row["env_steps_per_s"] == pytest.approx(2 * 2 / row["best_run_s"])
+    assert "traced and compiled 1 tasks" in capsys.readouterr().out
