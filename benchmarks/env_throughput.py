@@ -10,9 +10,10 @@ Each task: `jax.vmap` over N envs of its step (the task alone; with --wrapped, t
 EpisodeWrapper's time limit and auto-reset, with one `refresh` per scan as a rollout does),
 actions uniform in the control range, a jitted `lax.scan` of --steps steps. Tracing, compiling
 and the first run are timed apart, then the best of --repeats runs. With --compile-workers N > 1
-every task is traced first and compiled in N threads before any is timed (an MJX compile is
-mostly single-threaded host work, so this saves minutes on a many-core GPU host; a task's
-compile time then overlaps the others'). The Gymnasium-faithful tasks keep their XML's solver
+every task is traced first, its compile handed to one of N threads, and each task is timed,
+in order, once its compile is done (an MJX compile is mostly single-threaded host work, so this
+saves minutes on a many-core GPU host; a task's compile time then overlaps the others', and
+the other compiles run on the host while a task is timed). The Gymnasium-faithful tasks keep their XML's solver
 settings (Newton, up to 100 iterations, 50 line-search steps); `--opt iterations=1 --opt
 ls_iterations=4` sets MuJoCo options as Brax's Ant and Humanoid do, for a like-for-like
 comparison (the tasks are then no longer Gymnasium's; brax_* tasks ignore --opt). Prints a
@@ -145,24 +146,25 @@ def main(argv=None):
             p.error(f"--{flag.replace('_', '-')} must be >= 1, got {getattr(args, flag)}")
 
     device = jax.devices()[0]
-    print(f"device: {device.platform} {device.device_kind}; {args.envs} envs x {args.steps} steps, "
+    print(f"device: {device.platform} {device.device_kind}; XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r}; "
+          f"{args.envs} envs x {args.steps} steps, "
           f"best of {args.repeats}{', wrapped' if args.wrapped else ''}{f', options {options}' if options else ''}")
     print(f"{'task':<26}{'steps/s':>14}{'best run s':>12}{'first run s':>13}{'compile s':>11}{'lower s':>9}")
     rows = []
     result = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
               "device": f"{device.platform} {device.device_kind}", "host": platform.node(),
-              "jax": jax.__version__, "mujoco": mujoco.__version__, "args": vars(args),
+              "jax": jax.__version__, "mujoco": mujoco.__version__, "xla_flags": os.environ.get("XLA_FLAGS", ""),
+              "args": vars(args),
               "complete": False, "results": rows}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    if args.compile_workers > 1:  # trace here, compile in threads, then time one by one on an idle card
-        t = time.perf_counter()
-        jobs = [prepare(name, args.envs, args.steps, args.wrapped, options) for name in names]
-        with ThreadPoolExecutor(args.compile_workers) as pool:
-            jobs = list(pool.map(compile_prepared, jobs))
-        result["parallel_compile_wall_s"] = time.perf_counter() - t
-        print(f"traced and compiled {len(jobs)} tasks in {result['parallel_compile_wall_s']:.1f} s "
-              f"({args.compile_workers} compile threads; each task's compile s below overlaps the others)")
+    if args.compile_workers > 1:  # trace here, compile in threads; time each once it is compiled
+        pool = ThreadPoolExecutor(args.compile_workers)
+        futures = [pool.submit(compile_prepared, prepare(name, args.envs, args.steps, args.wrapped, options))
+                   for name in names]
+        jobs = (future.result() for future in futures)
+        print(f"traced {len(names)} tasks; compiling in {args.compile_workers} threads, each timed once "
+              f"compiled (its compile s overlaps the others', and later compiles run beside its timing)")
     else:
         jobs = (compile_prepared(prepare(name, args.envs, args.steps, args.wrapped, options)) for name in names)
     for job in jobs:

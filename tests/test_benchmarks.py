@@ -50,12 +50,12 @@ def test_sweep_run_row():
 
 
 def test_env_throughput_parallel_compile(tmp_path, capsys):
-    """--compile-workers: trace all, compile in threads, then time; the JSON ends complete."""
+    """--compile-workers: trace all, compile in threads, time each once compiled; the JSON ends complete."""
     _load("env_throughput").main(["inverted_pendulum", "--envs", "2", "--steps", "2", "--repeats", "1",
                                   "--compile-workers", "2", "--out", str(tmp_path)])
     result = json.loads((tmp_path / "env_throughput.json").read_text())
-    assert result["complete"] and result["parallel_compile_wall_s"] > 0
+    assert result["complete"]
     (row,) = result["results"]
     assert row["env"] == "inverted_pendulum" and row["compile_s"] > 0 and row["lower_s"] > 0
     assert row["env_steps_per_s"] == pytest.approx(2 * 2 / row["best_run_s"])
-    assert "traced and compiled 1 tasks" in capsys.readouterr().out
+    assert "traced 1 tasks; compiling in 2 threads" in capsys.readouterr().out
