@@ -28,6 +28,7 @@ import datetime
 import json
 import os
 import platform
+import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -65,6 +66,11 @@ def _physics(name: str, wrapped: bool, options: dict):
     return task, jnp.asarray(low), jnp.asarray(high)
 
 
+def _progress(message: str) -> None:
+    """A phase's end, on stderr (the table stays on stdout), so a slow phase shows where it is."""
+    print(f"  [{time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
+
+
 def prepare(name: str, num_envs: int, steps: int, wrapped: bool = False, options: dict | None = None) -> dict:
     """Trace and lower `name`'s reset and roll at `num_envs` envs; nothing is compiled yet."""
     options = {} if name.startswith("brax_") else dict(options or {})
@@ -84,8 +90,10 @@ def prepare(name: str, num_envs: int, steps: int, wrapped: bool = False, options
     t = time.perf_counter()
     keys = jax.random.split(jax.random.key(0), num_envs)
     lowered = (reset.lower(keys), roll.lower(jax.eval_shape(reset, keys), jax.random.key(1)))
+    lower_s = time.perf_counter() - t
+    _progress(f"{name}: traced and lowered in {lower_s:.1f} s")
     return {"env": name, "num_envs": num_envs, "steps": steps, "wrapped": wrapped, "options": options,
-            "keys": keys, "lowered": lowered, "lower_s": time.perf_counter() - t}
+            "keys": keys, "lowered": lowered, "lower_s": lower_s}
 
 
 def compile_prepared(job: dict) -> dict:
@@ -93,6 +101,7 @@ def compile_prepared(job: dict) -> dict:
     t = time.perf_counter()
     job["compiled"] = tuple(lowered.compile() for lowered in job.pop("lowered"))
     job["compile_s"] = time.perf_counter() - t
+    _progress(f"{job['env']}: compiled in {job['compile_s']:.1f} s")
     return job
 
 
@@ -103,6 +112,7 @@ def measure(job: dict, repeats: int) -> dict:
     t = time.perf_counter()
     state = jax.block_until_ready(roll(state, jax.random.key(1)))
     job["first_run_s"] = time.perf_counter() - t
+    _progress(f"{job['env']}: first run in {job['first_run_s']:.2f} s")
     best = float("inf")
     for i in range(repeats):
         t = time.perf_counter()
