@@ -5,6 +5,7 @@ termination and truncation stay apart. Brax's `done` is a termination (the body 
 """
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 
 from envs.core import EnvState, new_state
@@ -22,7 +23,9 @@ class BraxEnv:
 
         self.name = name
         self.env = brax_envs.get_environment(name, backend="mjx", **kwargs)
-        self.observation_size = int(self.env.observation_size)
+        # Brax's `observation_size` runs a reset eagerly, one compiled op at a time: 26 s (Hopper)
+        # and 42 s (Humanoid) on a 2-core CPU, longer on a GPU; its shape alone costs no compile.
+        self.observation_size = int(jax.eval_shape(self.env.reset, jax.random.PRNGKey(0)).obs.shape[-1])
         self.action_size = int(self.env.action_size)
 
     def reset(self, key) -> EnvState:
