@@ -10,8 +10,9 @@ train: one ppo_jax run at Brax PPO's anchor config (4096 envs; a 327,680-step ba
        Ant, 8 for Humanoid; γ 0.97; clip ε 0.3; constant lr; no gradient clipping; Brax's
        network sizes, policy 4×32 and value 5×256, with tanh where Brax has SiLU; observation
        normalization; rewards scaled by the running return std where Brax multiplies by 10):
-       wall-clock to the end including compile, and the steady-state rate of the second half
-       of training.
+       wall-clock from init to the end including compile (the env's set-up, `setup_s`, apart,
+       as Brax's anchor starts its clock after building its env), and the steady-state rate
+       of the second half of training.
 sweep: the classic per-run config (64 envs × 32 steps, 10 epochs × 32 minibatches) vmapped
        over R runs; aggregate steady-state env steps/s against raw physics at R × 64 envs.
 --cache-dir DIR turns on JAX's persistent compilation cache: a second command with the same DIR
@@ -115,11 +116,14 @@ def train_run(name: str, total_steps: int) -> dict:
     cfg = Config(env=name, total_env_steps=total_steps, **cfg_kw)
     iters = cfg.num_iterations + cfg.num_iterations % 2
     cfg = cfg.replace(total_env_steps=iters * cfg.batch_size)
-    m, compile_s, wall_s, second_s = _two_chunks(make_trainer(cfg), jax.random.key(0),
-                                                 HParams.make(**hp_kw), iters // 2, vmapped=False)
+    t = time.perf_counter()
+    trainer = make_trainer(cfg)  # builds the env: its set-up is not in wall_s (nor in Brax's anchor)
+    setup_s = time.perf_counter() - t
+    m, compile_s, wall_s, second_s = _two_chunks(trainer, jax.random.key(0), HParams.make(**hp_kw),
+                                                 iters // 2, vmapped=False)
     ret = np.asarray(m["episode_return"])
     return {"env": name, "total_env_steps": cfg.total_env_steps, "iterations": iters,
-            "batch": cfg.batch_size, "compile_s": compile_s, "wall_s": wall_s,
+            "batch": cfg.batch_size, "setup_s": setup_s, "compile_s": compile_s, "wall_s": wall_s,
             "steady_env_steps_per_s": (iters // 2) * cfg.batch_size / second_s,
             "final_return": float(np.nanmean(ret[-5:])), "config": cfg_kw, "hparams": hp_kw}
 
@@ -194,7 +198,7 @@ def main():
             print("TRAIN", rows[-1], flush=True)
         result["train"] = rows
         md.append("## One run at Brax's config\n" + _table(
-            rows, ["env", "total_env_steps", "compile_s", "compile_cache_hits", "wall_s", "steady_env_steps_per_s",
+            rows, ["env", "total_env_steps", "setup_s", "compile_s", "compile_cache_hits", "wall_s", "steady_env_steps_per_s",
                    "share_of_raw", "final_return"]))
         save()
     if "sweep" in parts:
