@@ -1,19 +1,15 @@
 """Raw physics throughput of the MJX tasks: env steps/s at N parallel envs, random actions.
 
     python benchmarks/env_throughput.py [TASK ...] [--envs 4096] [--steps 100] [--repeats 3]
-                                        [--wrapped] [--opt NAME=VALUE ...] [--compile-workers N]
-                                        [--out DIR]
+                                        [--wrapped] [--opt NAME=VALUE ...] [--out DIR]
 
 TASK: registry names (default: every Gymnasium-faithful MJX task); `brax_ant`, `brax_hopper`,
 `brax_humanoid` (Brax's own MJX envs) may be added to compare with Brax's anchor figures.
 Each task: `jax.vmap` over N envs of its step (the task alone; with --wrapped, through
 EpisodeWrapper's time limit and auto-reset, with one `refresh` per scan as a rollout does),
 actions uniform in the control range, a jitted `lax.scan` of --steps steps. Tracing, compiling
-and the first run are timed apart, then the best of --repeats runs. With --compile-workers N > 1
-every task is traced first, its compile handed to one of N threads, and each task is timed,
-in order, once its compile is done (an MJX compile is mostly single-threaded host work, so this
-saves minutes on a many-core GPU host; a task's compile time then overlaps the others', and
-the other compiles run on the host while a task is timed). The Gymnasium-faithful tasks keep their XML's solver
+and the first run are timed apart (each phase's end printed on stderr), then the best of
+--repeats runs. The Gymnasium-faithful tasks keep their XML's solver
 settings (Newton, up to 100 iterations, 50 line-search steps); `--opt iterations=1 --opt
 ls_iterations=4` sets MuJoCo options as Brax's Ant and Humanoid do, for a like-for-like
 comparison (the tasks are then no longer Gymnasium's; brax_* tasks ignore --opt). Prints a
@@ -30,7 +26,6 @@ import os
 import platform
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import jax
@@ -71,8 +66,9 @@ def _progress(message: str) -> None:
     print(f"  [{time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
 
 
-def prepare(name: str, num_envs: int, steps: int, wrapped: bool = False, options: dict | None = None) -> dict:
-    """Trace and lower `name`'s reset and roll at `num_envs` envs; nothing is compiled yet."""
+def throughput(name: str, num_envs: int, steps: int, repeats: int, wrapped: bool = False,
+               options: dict | None = None) -> dict:
+    """Env steps/s of `name` at `num_envs` envs; tracing, compiling and the first run timed apart."""
     options = {} if name.startswith("brax_") else dict(options or {})
     task, low, high = _physics(name, wrapped, options)
     reset = jax.jit(jax.vmap(task.reset))
@@ -87,45 +83,27 @@ def prepare(name: str, num_envs: int, steps: int, wrapped: bool = False, options
             state = jax.vmap(task.refresh)(state)
         return jax.lax.scan(body, state, jax.random.split(key, steps))[0]
 
+    row = {"env": name, "num_envs": num_envs, "steps": steps, "wrapped": wrapped, "options": options}
     t = time.perf_counter()
     keys = jax.random.split(jax.random.key(0), num_envs)
     lowered = (reset.lower(keys), roll.lower(jax.eval_shape(reset, keys), jax.random.key(1)))
-    lower_s = time.perf_counter() - t
-    _progress(f"{name}: traced and lowered in {lower_s:.1f} s")
-    return {"env": name, "num_envs": num_envs, "steps": steps, "wrapped": wrapped, "options": options,
-            "keys": keys, "lowered": lowered, "lower_s": lower_s}
-
-
-def compile_prepared(job: dict) -> dict:
-    """Compile a `prepare`d task's two programs in place; XLA releases the GIL, so threads overlap."""
+    row["lower_s"] = time.perf_counter() - t
+    _progress(f"{name}: traced and lowered in {row['lower_s']:.1f} s")
     t = time.perf_counter()
-    job["compiled"] = tuple(lowered.compile() for lowered in job.pop("lowered"))
-    job["compile_s"] = time.perf_counter() - t
-    _progress(f"{job['env']}: compiled in {job['compile_s']:.1f} s")
-    return job
-
-
-def measure(job: dict, repeats: int) -> dict:
-    """Env steps/s of a compiled task: the first run timed apart, then the best of `repeats`."""
-    reset, roll = job.pop("compiled")
-    state = jax.block_until_ready(reset(job.pop("keys")))
+    reset, roll = (program.compile() for program in lowered)
+    row["compile_s"] = time.perf_counter() - t
+    _progress(f"{name}: compiled in {row['compile_s']:.1f} s")
+    state = jax.block_until_ready(reset(keys))
     t = time.perf_counter()
     state = jax.block_until_ready(roll(state, jax.random.key(1)))
-    job["first_run_s"] = time.perf_counter() - t
-    _progress(f"{job['env']}: first run in {job['first_run_s']:.2f} s")
+    row["first_run_s"] = time.perf_counter() - t
+    _progress(f"{name}: first run in {row['first_run_s']:.2f} s")
     best = float("inf")
     for i in range(repeats):
         t = time.perf_counter()
         jax.block_until_ready(roll(state, jax.random.key(2 + i)))
         best = min(best, time.perf_counter() - t)
-    job.update(best_run_s=best, env_steps_per_s=job["num_envs"] * job["steps"] / best)
-    return job
-
-
-def throughput(name: str, num_envs: int, steps: int, repeats: int, wrapped: bool = False,
-               options: dict | None = None) -> dict:
-    """Env steps/s of `name` at `num_envs` envs: compile timed apart, best of `repeats`."""
-    return measure(compile_prepared(prepare(name, num_envs, steps, wrapped, options)), repeats)
+    return {**row, "best_run_s": best, "env_steps_per_s": num_envs * steps / best}
 
 
 def main(argv=None):
@@ -137,8 +115,6 @@ def main(argv=None):
     p.add_argument("--wrapped", action="store_true", help="time EpisodeWrapper's step, not the task's")
     p.add_argument("--opt", action="append", default=[], metavar="NAME=VALUE",
                    help="MuJoCo option for the faithful tasks, e.g. iterations=1 (repeatable)")
-    p.add_argument("--compile-workers", type=int, default=1, metavar="N",
-                   help="compile up to N tasks at once in threads before timing any (default 1: one by one)")
     p.add_argument("--out", default=os.environ.get("OUT") or "runs")
     args = p.parse_args(argv)
     options = {}
@@ -151,9 +127,9 @@ def main(argv=None):
     bad = [n for n in names if envs.backend(n) != "mjx"]
     if bad:
         p.error(f"not MJX tasks: {', '.join(bad)}; choose from {', '.join(FAITHFUL + BRAX)}")
-    for flag in ("envs", "steps", "repeats", "compile_workers"):
+    for flag in ("envs", "steps", "repeats"):
         if getattr(args, flag) < 1:
-            p.error(f"--{flag.replace('_', '-')} must be >= 1, got {getattr(args, flag)}")
+            p.error(f"--{flag} must be >= 1, got {getattr(args, flag)}")
 
     device = jax.devices()[0]
     print(f"device: {device.platform} {device.device_kind}; XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r}; "
@@ -168,17 +144,8 @@ def main(argv=None):
               "complete": False, "results": rows}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    if args.compile_workers > 1:  # trace here, compile in threads; time each once it is compiled
-        pool = ThreadPoolExecutor(args.compile_workers)
-        futures = [pool.submit(compile_prepared, prepare(name, args.envs, args.steps, args.wrapped, options))
-                   for name in names]
-        jobs = (future.result() for future in futures)
-        print(f"traced {len(names)} tasks; compiling in {args.compile_workers} threads, each timed once "
-              f"compiled (its compile s overlaps the others', and later compiles run beside its timing)")
-    else:
-        jobs = (compile_prepared(prepare(name, args.envs, args.steps, args.wrapped, options)) for name in names)
-    for job in jobs:
-        row = measure(job, args.repeats)
+    for name in names:
+        row = throughput(name, args.envs, args.steps, args.repeats, args.wrapped, options)
         rows.append(row)
         print(f"{row['env']:<26}{row['env_steps_per_s']:>14,.0f}{row['best_run_s']:>12.3f}"
               f"{row['first_run_s']:>13.2f}{row['compile_s']:>11.1f}{row['lower_s']:>9.1f}", flush=True)

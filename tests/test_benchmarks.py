@@ -1,7 +1,6 @@
 """The GPU benchmarks' measuring functions run end to end at a toy size on the CPU (no timing
 is checked: the figures come from running them on a GPU)."""
 import importlib.util
-import json
 import math
 from pathlib import Path
 
@@ -22,6 +21,7 @@ def test_env_throughput_row(wrapped):
     assert row["env"] == "inverted_pendulum" and row["wrapped"] is wrapped and row["num_envs"] == 4
     assert math.isfinite(row["env_steps_per_s"]) and row["env_steps_per_s"] > 0
     assert row["env_steps_per_s"] == pytest.approx(4 * 3 / row["best_run_s"])
+    assert min(row["lower_s"], row["compile_s"], row["first_run_s"]) > 0
 
 
 def test_kinematic_chain_row():
@@ -48,14 +48,3 @@ def test_sweep_run_row():
     assert row["runs"] == 2 and row["total_envs"] == 128
     assert row["compile_s"] > 0 and math.isfinite(row["env_steps_per_s"]) and row["env_steps_per_s"] > 0
 
-
-def test_env_throughput_parallel_compile(tmp_path, capsys):
-    """--compile-workers: trace all, compile in threads, time each once compiled; the JSON ends complete."""
-    _load("env_throughput").main(["inverted_pendulum", "--envs", "2", "--steps", "2", "--repeats", "1",
-                                  "--compile-workers", "2", "--out", str(tmp_path)])
-    result = json.loads((tmp_path / "env_throughput.json").read_text())
-    assert result["complete"]
-    (row,) = result["results"]
-    assert row["env"] == "inverted_pendulum" and row["compile_s"] > 0 and row["lower_s"] > 0
-    assert row["env_steps_per_s"] == pytest.approx(2 * 2 / row["best_run_s"])
-    assert "traced 1 tasks; compiling in 2 threads" in capsys.readouterr().out
