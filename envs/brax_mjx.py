@@ -24,7 +24,7 @@ class BraxEnv:
         self.name = name
         self.env = brax_envs.get_environment(name, backend="mjx", **kwargs)
         # Brax's `observation_size` runs a reset eagerly, one compiled op at a time: 26 s (Hopper)
-        # and 42 s (Humanoid) on a 2-core CPU, longer on a GPU; its shape alone costs no compile.
+        # and 42 s (Humanoid) on a 2-core CPU (not measured on a GPU); the shape alone compiles nothing.
         self.observation_size = int(jax.eval_shape(self.env.reset, jax.random.PRNGKey(0)).obs.shape[-1])
         self.action_size = int(self.env.action_size)
 
