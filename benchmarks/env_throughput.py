@@ -9,12 +9,11 @@ Each task: `jax.vmap` over N envs of its step (the task alone; with --wrapped, t
 EpisodeWrapper's time limit and auto-reset, with one `refresh` per scan as a rollout does),
 actions uniform in the control range, a jitted `lax.scan` of --steps steps. Tracing, compiling
 and the first run are timed apart (each phase's end printed on stderr), then the best of
---repeats runs. The Gymnasium-faithful tasks keep their XML's solver
-settings (Newton, up to 100 iterations, 50 line-search steps); `--opt iterations=1 --opt
-ls_iterations=4` sets MuJoCo options as Brax's Ant and Humanoid do, for a like-for-like
-comparison (the tasks are then no longer Gymnasium's; brax_* tasks ignore --opt). Prints a
-table; writes env_throughput.json to --out (default $OUT, else runs/) after each task,
-"complete": true once all are done.
+--repeats runs. The Gymnasium-faithful tasks keep their XML's solver settings (Newton, up to
+100 iterations, 50 line-search steps); `--opt iterations=1 --opt ls_iterations=4` sets MuJoCo
+options as Brax's Ant and Humanoid do, for a like-for-like comparison (the tasks are then no
+longer Gymnasium's; brax_* tasks ignore --opt). Prints a table; writes env_throughput.json to
+--out (default $OUT, else runs/) after each task, "complete": true once all are done.
 """
 from __future__ import annotations
 

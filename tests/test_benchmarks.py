@@ -47,4 +47,3 @@ def test_sweep_run_row():
     row = _load("throughput").sweep_run("cartpole", runs=2, iterations=1)
     assert row["runs"] == 2 and row["total_envs"] == 128
     assert row["compile_s"] > 0 and math.isfinite(row["env_steps_per_s"]) and row["env_steps_per_s"] > 0
-
