@@ -253,7 +253,11 @@ def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=prin
         parts, start = [prior], int(np.shape(prior["env_steps"])[1])
         log(f"{tag}: resumed from {saved} at iteration {start}")
     remaining = cfg.num_iterations - start
-    n = chunk_size(remaining, progress) if remaining else 1
+    # A resumed run keeps the uninterrupted run's chunk length where it fits, so that its
+    # program is the same one and the compile cache loads it instead of compiling again.
+    n = chunk_size(cfg.num_iterations, progress)
+    if not remaining or remaining % n:
+        n = chunk_size(remaining, progress) if remaining else 1
     count = remaining // n
     every = max(1, round(count / max(progress, 1)))  # print about `progress` lines
     compiled = run.lower(state, hp, n).compile() if count else None
@@ -283,7 +287,7 @@ def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=prin
             f"| {shown}{more}")
     train_s = time.perf_counter() - t1
     metrics = {k: np.concatenate([x[k] for x in parts], axis=1) for k in parts[0]}
-    timing = {"compile_s": compile_s, "train_s": train_s, "iterations": start + done,
+    timing = {"compile_s": compile_s, "train_s": train_s, "iterations": start + done, "chunk_iterations": n,
               "env_steps_per_s": done * cfg.batch_size * len(index) / max(train_s, 1e-9)}
     if saved is not None:
         timing["resumed_at"] = start

@@ -117,6 +117,19 @@ def test_resume_continues_a_partial_folder_to_the_uninterrupted_numbers(tiny_run
     assert (out / "metrics.csv").read_bytes() == (tiny_run / "metrics.csv").read_bytes()
 
 
+def test_resume_keeps_the_chunk_length_so_the_cache_can_serve_it(tiny_run, tmp_path):
+    """8 iterations at --progress 2 run in chunks of 4; cut after one and resumed, the other 4 go
+    as one chunk of 4 (the same program, a cache hit), not as two of 2 (a new compile)."""
+    out = tmp_path / "cut4"
+    _cli(["outer_lr", "--preset", "tiny", "--out", str(out), "--progress", "2", "--max-seconds", "1e-6",
+          "--save-state"])
+    assert json.loads((out / "config.json").read_text())["timings"]["cartpole"]["chunk_iterations"] == 4
+    _cli(["--resume", str(out), "--progress", "2"])
+    timing = json.loads((out / "config.json").read_text())["timings"]["cartpole"]
+    assert timing["resumed_at"] == 4 and timing["chunk_iterations"] == 4
+    assert (out / "metrics.csv").read_bytes() == (tiny_run / "metrics.csv").read_bytes()
+
+
 def test_resume_refuses_what_it_cannot_continue(tiny_run, tmp_path, capsys, monkeypatch):
     import jax
 
