@@ -14,11 +14,17 @@ def _arrays(tree):
                         else x, tree)
 
 
+def _stored(leaves) -> dict:
+    # orbax refuses zero-size arrays (an MJX model without actuator state has data.act of shape
+    # [..., 0]), so only the others are written, keyed by their place among the tree's leaves
+    return {f"{i:05d}": x for i, x in enumerate(leaves) if np.prod(x.shape) > 0}
+
+
 def save(path, state) -> Path:
     """Write `state` (any pytree of arrays, e.g. a TrainState, vmapped or not) to folder `path`."""
     path = Path(path).absolute()
     with ocp.StandardCheckpointer() as ckpt:
-        ckpt.save(path, _arrays(state))
+        ckpt.save(path, _stored(jax.tree.leaves(_arrays(state))))
         ckpt.wait_until_finished()
     return path
 
@@ -26,8 +32,10 @@ def save(path, state) -> Path:
 def restore(path, like):
     """Read a state written by `save`, with the structure, shapes and dtypes of `like`
     (arrays, or `jax.ShapeDtypeStruct`s such as `jax.eval_shape` gives)."""
-    target = jax.tree.map(lambda x: np.zeros(x.shape, x.dtype), jax.eval_shape(_arrays, like))
+    leaves, tree = jax.tree.flatten(jax.eval_shape(_arrays, like))
+    leaves = [np.zeros(x.shape, x.dtype) for x in leaves]
     with ocp.StandardCheckpointer() as ckpt:
-        raw = ckpt.restore(Path(path).absolute(), target)
+        stored = ckpt.restore(Path(path).absolute(), _stored(leaves))
+    raw = jax.tree.unflatten(tree, [stored.get(f"{i:05d}", x) for i, x in enumerate(leaves)])
     return jax.tree.map(lambda r, x: jax.random.wrap_key_data(r) if jax.dtypes.issubdtype(x.dtype, jax.dtypes.prng_key)
                         else r, raw, like)

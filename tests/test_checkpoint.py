@@ -22,3 +22,16 @@ def test_save_restore_resume(tmp_path):
     _, m1 = run(state, hp, 2)
     _, m2 = run(restored, hp, 2)
     jax.tree.map(np.testing.assert_array_equal, m1, m2)
+
+
+def test_zero_size_leaves_round_trip(tmp_path):
+    """orbax refuses zero-size arrays; an MJX task without actuator state has data.act of shape
+    [..., 0] (Hopper-v5, say), so the state of any faithful task has one. It comes back, shaped."""
+    tree = {"act": np.zeros((8, 0), np.float32), "qpos": np.arange(6.0, dtype=np.float32).reshape(2, 3),
+            "key": jax.random.key(5), "step": (np.int32(7),)}
+    checkpoint.save(tmp_path / "s", tree)
+    back = checkpoint.restore(tmp_path / "s", jax.eval_shape(lambda: tree))
+    assert back["act"].shape == (8, 0) and back["act"].dtype == np.float32
+    np.testing.assert_array_equal(back["qpos"], tree["qpos"])
+    np.testing.assert_array_equal(jax.random.key_data(back["key"]), jax.random.key_data(tree["key"]))
+    assert int(back["step"][0]) == 7
