@@ -36,7 +36,7 @@ import numpy as np
 
 import envs
 from experiments import compile_cache, sweeps
-from experiments.report import final_values, write_run_folder
+from experiments.report import final_values, forward_fill, write_run_folder
 
 
 def _parse(argv):
@@ -219,6 +219,12 @@ def chunk_fits(now: float, last_chunk_s: float, deadline: float | None) -> bool:
     return deadline is None or now + last_chunk_s <= deadline
 
 
+def _latest(x: np.ndarray) -> str:
+    """The mean of the finite values in x, or a note that no episode has finished yet."""
+    ok = np.isfinite(x)
+    return f"{x[ok].mean():.1f}" if ok.any() else "no episode ended yet"
+
+
 def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=print, deadline=None,
                 saved: Path | None = None):
     """Train the plan's runs of one program on one task; returns (metrics {name: [r, I]}, timings, state).
@@ -279,8 +285,10 @@ def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=prin
         if (c + 1) % every and c + 1 < count:
             continue
         elapsed = time.perf_counter() - t1
-        final = final_values(np.concatenate([x["episode_return"] for x in parts], axis=1))
-        shown = "  ".join(f"{v}: {np.nanmean(final[variant_of == v]):.1f}" for v in labels[:4])
+        # an iteration in which no episode ended logs NaN (HalfCheetah's 1000-step episodes end
+        # once in ~31 iterations of 64 envs × 32 steps), so show the latest finished return
+        final = final_values(forward_fill(np.concatenate([x["episode_return"] for x in parts], axis=1)))
+        shown = "  ".join(f"{v}: {_latest(final[variant_of == v])}" for v in labels[:4])
         more = f"  (+{len(labels) - 4} more)" if len(labels) > 4 else ""
         log(f"  iter {start + done}/{cfg.num_iterations}  {(start + done) * cfg.batch_size:,} steps/run  "
             f"{elapsed:.1f} s  {done * cfg.batch_size * len(index) / max(elapsed, 1e-9):,.0f} steps/s  "

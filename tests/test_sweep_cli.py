@@ -159,6 +159,16 @@ def test_a_chunk_starts_only_if_it_would_end_within_max_seconds():
     assert sweep.chunk_fits(now=1e9, last_chunk_s=1e9, deadline=None)
 
 
+def test_progress_shows_the_latest_finished_return_not_nan():
+    """Runs whose last iterations ended no episode (HalfCheetah: one ends in ~31 iterations)
+    show their latest finished return; a run with none yet is said so, not printed as nan."""
+    nan = np.nan
+    returns = np.array([[nan, 10.0, nan, nan], [nan, nan, 30.0, nan]])
+    final = sweep.final_values(sweep.forward_fill(returns))
+    assert sweep._latest(final) == "20.0"
+    assert sweep._latest(np.array([nan, nan])) == "no episode ended yet"
+
+
 def test_list_names_the_sweeps(capsys):
     assert sweep.main(["--list"]) == 0
     out = capsys.readouterr().out
