@@ -428,6 +428,7 @@ def main(argv=None) -> int:
     save_state = args.save_state or bool(args.resume)
 
     import jax
+    t_start = time.perf_counter()
     cache = compile_cache.enable(args.cache_dir)
     print(f"compile cache: {cache if cache else 'off'}", flush=True)
     note = lapack_warning(p.envs, jax.default_backend(), jax.__version__)
@@ -448,12 +449,14 @@ def main(argv=None) -> int:
         "configs": {f"{e} {dict(k)}" if k else e: dataclasses.asdict(c) for (e, k), c in p.configs.items()},
         "hparams": [{k: float(v) for k, v in dataclasses.asdict(h).items()} for h in p.hparams],
         "runs": runs, "timings": timings, "complete": partial is None, "partial": partial,
-        "jax": jax.__version__, "device": str(jax.devices()[0]), "compile_cache": str(cache) if cache else None,
-        "date": datetime.datetime.now().isoformat(timespec="seconds"),
+        "jax": jax.__version__, "device": str(jax.devices()[0]), "device_kind": jax.devices()[0].device_kind,
+        "compile_cache": str(cache) if cache else None, "date": datetime.datetime.now().isoformat(timespec="seconds"),
+        "wall_s": time.perf_counter() - t_start,  # compiles and training, before the files are written
     }
     if old is not None:  # what each earlier command of this run did
         config["earlier"] = old.get("earlier", []) + [
-            {k: old.get(k) for k in ("command", "resume_command", "timings", "partial", "device", "date")}]
+            {k: old.get(k) for k in ("command", "resume_command", "timings", "partial", "device", "device_kind",
+                                                           "date", "wall_s")}]
         config["resume_command"] = "python -m experiments.sweep " + shlex.join(argv)
     folder = write_run_folder(out, config, runs, metrics, list(p.sweep.swept),
                               title=title, overwrite=args.overwrite or replacing_resumed,

@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import jax
 import numpy as np
 import pytest
 
@@ -55,6 +56,9 @@ def test_config_reruns_the_same(tiny_run):
     assert cfg["sweep"] == "outer_lr" and cfg["preset"] == "tiny" and cfg["seeds"] == 2
     assert cfg["configs"]["cartpole"]["num_envs"] == 8
     assert len(cfg["hparams"]) == 6 and cfg["hparams"][4]["outer_decay"] == pytest.approx(0.99)
+    # the card and the whole run's clock, for figures reported from the folder alone
+    assert cfg["device_kind"] == jax.devices()[0].device_kind
+    assert sum(t["compile_s"] + t["train_s"] for t in cfg["timings"].values()) <= cfg["wall_s"]
     summary = (tiny_run / "summary.md").read_text()
     assert "base PPO (σ=1)" in summary and "final return" in summary
 
