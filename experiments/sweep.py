@@ -262,8 +262,8 @@ def run_program(p: Plan, env_name: str, key: tuple, progress: int = 20, log=prin
     # A resumed run keeps the uninterrupted run's chunk length where it fits, so that its
     # program is the same one and the compile cache loads it instead of compiling again.
     n = chunk_size(cfg.num_iterations, progress)
-    if not remaining or remaining % n:
-        n = chunk_size(remaining, progress) if remaining else 1
+    if remaining % n:  # cut at another chunk length
+        n = chunk_size(remaining, progress)
     count = remaining // n
     every = max(1, round(count / max(progress, 1)))  # print about `progress` lines
     compiled = run.lower(state, hp, n).compile() if count else None
@@ -455,8 +455,8 @@ def main(argv=None) -> int:
     }
     if old is not None:  # what each earlier command of this run did
         config["earlier"] = old.get("earlier", []) + [
-            {k: old.get(k) for k in ("command", "resume_command", "timings", "partial", "device", "device_kind",
-                                                           "date", "wall_s")}]
+            {k: old.get(k) for k in ("command", "resume_command", "timings", "partial", "device",
+                                     "device_kind", "date", "wall_s")}]
         config["resume_command"] = "python -m experiments.sweep " + shlex.join(argv)
     folder = write_run_folder(out, config, runs, metrics, list(p.sweep.swept),
                               title=title, overwrite=args.overwrite or replacing_resumed,
