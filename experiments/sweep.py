@@ -204,6 +204,13 @@ def plan(sweep_name, preset=None, env=None, seeds=None, steps=None, grid=False,
     return Plan(sw, preset_name, task_names, n_seeds, variants, configs, programs, per_run, runs)
 
 
+def plan_of(argv: list[str]) -> Plan:
+    """The Plan that a command line of this module (as config.json's "argv" keeps it) runs."""
+    a = _parse(argv)
+    return plan(a.sweep, a.preset, a.env, a.seeds, a.steps, a.grid, parse_overrides(a.set, "set"),
+                parse_overrides(a.config, "config"))
+
+
 def chunk_size(total: int, wanted: int) -> int:
     """The largest divisor of `total` iterations that is at most ⌈total / wanted⌉.
 
@@ -409,13 +416,11 @@ def main(argv=None) -> int:
     if args.max_seconds is not None and args.max_seconds <= 0:
         print(f"error: --max-seconds must be > 0, got {args.max_seconds}", file=sys.stderr)
         return 2
-    plan_args, old, plan_argv = args, None, argv
+    old, plan_argv = None, argv
     try:
         if args.resume:
             plan_argv, old = resume_source(args.resume, argv)
-            plan_args = _parse(plan_argv)
-        p = plan(plan_args.sweep, plan_args.preset, plan_args.env, plan_args.seeds, plan_args.steps,
-                 plan_args.grid, parse_overrides(plan_args.set, "set"), parse_overrides(plan_args.config, "config"))
+        p = plan_of(plan_argv)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -1,4 +1,9 @@
-"""Save and restore a TrainState (normalizer statistics included) with orbax."""
+"""Save and restore a TrainState (normalizer statistics included) with orbax.
+
+A state is stored as a nested dict named by the pytree's own paths (`params/actor/...`,
+`env_state/...`), without its zero-size arrays, which orbax refuses (an MJX model without
+actuator state has `data.act` of shape [..., 0]; every faithful MJX task has one).
+"""
 from __future__ import annotations
 
 from pathlib import Path
@@ -14,28 +19,68 @@ def _arrays(tree):
                         else x, tree)
 
 
-def _stored(leaves) -> dict:
-    # orbax refuses zero-size arrays (an MJX model without actuator state has data.act of shape
-    # [..., 0]), so only the others are written, keyed by their place among the tree's leaves
-    return {f"{i:05d}": x for i, x in enumerate(leaves) if np.prod(x.shape) > 0}
+def _names(path) -> tuple[str, ...]:
+    return tuple(str(getattr(k, "name", getattr(k, "key", getattr(k, "idx", k)))) for k in path)
+
+
+def _nested(tree) -> dict:
+    """{name: {name: ... leaf}} of the tree's non-empty leaves."""
+    out: dict = {}
+    for path, leaf in jax.tree_util.tree_flatten_with_path(tree)[0]:
+        if np.prod(np.shape(leaf)) == 0:
+            continue
+        *parents, last = _names(path)
+        node = out
+        for name in parents:
+            node = node.setdefault(name, {})
+        node[last] = leaf
+    return out
+
+
+def _zeros_of(metadata):
+    """NumPy zeros shaped as a checkpoint's stored tree (its orbax metadata)."""
+    if hasattr(metadata, "keys"):
+        return {k: _zeros_of(metadata[k]) for k in metadata.keys()}
+    return np.zeros(metadata.shape, metadata.dtype)
 
 
 def save(path, state) -> Path:
     """Write `state` (any pytree of arrays, e.g. a TrainState, vmapped or not) to folder `path`."""
     path = Path(path).absolute()
     with ocp.StandardCheckpointer() as ckpt:
-        ckpt.save(path, _stored(jax.tree.leaves(_arrays(state))))
+        ckpt.save(path, _nested(_arrays(state)))
         ckpt.wait_until_finished()
     return path
 
 
-def restore(path, like):
+def restore(path, like, fields: tuple[str, ...] | None = None):
     """Read a state written by `save`, with the structure, shapes and dtypes of `like`
-    (arrays, or `jax.ShapeDtypeStruct`s such as `jax.eval_shape` gives)."""
-    leaves, tree = jax.tree.flatten(jax.eval_shape(_arrays, like))
-    leaves = [np.zeros(x.shape, x.dtype) for x in leaves]
+    (arrays, or `jax.ShapeDtypeStruct`s such as `jax.eval_shape` gives).
+
+    fields: restore only these top-level fields (e.g. ("params", "obs_stats")), taken by name
+    from whatever the checkpoint holds, and fill the others with zeros; for a state written
+    by another version of the env's library, whose env_state differs, say.
+    """
+    raw_like = jax.eval_shape(_arrays, like)
+    zeros = jax.tree.map(lambda x: np.zeros(x.shape, x.dtype), raw_like)
     with ocp.StandardCheckpointer() as ckpt:
-        stored = ckpt.restore(Path(path).absolute(), _stored(leaves))
-    raw = jax.tree.unflatten(tree, [stored.get(f"{i:05d}", x) for i, x in enumerate(leaves)])
+        path = Path(path).absolute()
+        # with fields, whatever the checkpoint holds, read as NumPy (so also on another device)
+        stored = ckpt.restore(path, _zeros_of(ckpt.metadata(path).item_metadata) if fields else _nested(zeros))
+
+    def take(keys, zero):
+        names = _names(keys)
+        if zero.size == 0 or (fields and names[0] not in fields):
+            return zero
+        node = stored
+        for name in names:
+            if name not in node:
+                raise ValueError(f"{path}: the checkpoint has no {'/'.join(names)}")
+            node = node[name]
+        if np.shape(node) != zero.shape:
+            raise ValueError(f"{path}: {'/'.join(names)} has shape {np.shape(node)}, expected {zero.shape}")
+        return np.asarray(node, zero.dtype)
+
+    raw = jax.tree_util.tree_map_with_path(take, zeros)
     return jax.tree.map(lambda r, x: jax.random.wrap_key_data(r) if jax.dtypes.issubdtype(x.dtype, jax.dtypes.prng_key)
                         else r, raw, like)

@@ -35,3 +35,20 @@ def test_zero_size_leaves_round_trip(tmp_path):
     np.testing.assert_array_equal(back["qpos"], tree["qpos"])
     np.testing.assert_array_equal(jax.random.key_data(back["key"]), jax.random.key_data(tree["key"]))
     assert int(back["step"][0]) == 7
+
+
+def test_fields_restore_by_name_from_a_differently_shaped_state(tmp_path):
+    """A state saved where the env's library kept other fields (another MJX version, say):
+    its params come back by name with fields=("params",); the rest is filled with zeros."""
+    saved = {"params": {"w": np.arange(6.0, dtype=np.float32).reshape(2, 3)}, "env_state": {"old": np.ones(4)}}
+    checkpoint.save(tmp_path / "s", saved)
+    like = {"params": {"w": np.zeros((2, 3), np.float32)}, "env_state": {"new": np.zeros(5, np.float32)}}
+    back = checkpoint.restore(tmp_path / "s", like, fields=("params",))
+    np.testing.assert_array_equal(back["params"]["w"], saved["params"]["w"])
+    np.testing.assert_array_equal(back["env_state"]["new"], np.zeros(5))
+    try:
+        checkpoint.restore(tmp_path / "s", like)
+    except Exception as e:  # orbax names the mismatch
+        assert "new" in str(e) or "old" in str(e)
+    else:
+        raise AssertionError("a whole-state restore into another structure must fail")
