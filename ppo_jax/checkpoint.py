@@ -20,7 +20,8 @@ def _arrays(tree):
 
 
 def _names(path) -> tuple[str, ...]:
-    return tuple(str(getattr(k, "name", getattr(k, "key", getattr(k, "idx", k)))) for k in path)
+    # a leaf's place as names ("params", "actor", ...); a bare array, the whole tree, is "value"
+    return tuple(str(getattr(k, "name", getattr(k, "key", getattr(k, "idx", k)))) for k in path) or ("value",)
 
 
 def _nested(tree) -> dict:
@@ -66,7 +67,11 @@ def restore(path, like, fields: tuple[str, ...] | None = None):
     with ocp.StandardCheckpointer() as ckpt:
         path = Path(path).absolute()
         # with fields, whatever the checkpoint holds, read as NumPy (so also on another device)
-        stored = ckpt.restore(path, _zeros_of(ckpt.metadata(path).item_metadata) if fields else _nested(zeros))
+        if fields:
+            meta = ckpt.metadata(path)
+            stored = ckpt.restore(path, _zeros_of(getattr(meta, "item_metadata", meta)))  # older orbax: the tree
+        else:
+            stored = ckpt.restore(path, _nested(zeros))
 
     def take(keys, zero):
         names = _names(keys)

@@ -32,6 +32,9 @@ def test_render_rejects_non_mjx_tasks_and_bad_paths(tmp_path):
         render.write_video(np.zeros((2, 4, 4, 3), np.uint8), tmp_path / "x.avi", 10)
 
 
+# imageio-ffmpeg starts ffmpeg by subprocess (fork, then exec at once), which JAX's warning
+# about forking a multithreaded process does not concern
+@pytest.mark.filterwarnings("ignore:os.fork:RuntimeWarning")
 def test_write_video_mp4_round_trip(tmp_path):
     """An MP4 of synthetic frames decodes to the same number of frames, size and colours."""
     pytest.importorskip("imageio_ffmpeg", reason="MP4 needs imageio with imageio-ffmpeg")
