@@ -104,6 +104,9 @@ def evaluate(folder: Path, episodes: int, seed: int, log=print):
     from ppo_jax import checkpoint, make_trainer, stack
 
     config, p = load_folder(folder)
+    if not config.get("complete", True):
+        log(f"{folder} is PARTIAL ({config['partial']['iterations']} of {config['partial']['planned_iterations']} "
+            "iterations): these are the policies where it stopped")
     run_of = {(r["env"], r["variant"], r["seed"]): r["run"] for r in config["runs"]}
     rows, policies = [], {}
     for env_name in p.envs:
