@@ -97,13 +97,13 @@ def make_play(trainer, episodes: int):
     return play
 
 
-def evaluate(folder: Path, episodes: int, seed: int, log=print):
+def evaluate(folder: Path, config: dict, p: sweep.Plan, episodes: int, seed: int, log=print):
     """Rows {run, env, variant, seed, episode, return, length} of every run's episodes, and
-    {run: (trainer, vmapped state, hp, position in it)} for rendering."""
+    {run: (trainer, vmapped state, hp, position in it)} for rendering; config and p as
+    `load_folder` gives them."""
     import jax
     from ppo_jax import checkpoint, make_trainer, stack
 
-    config, p = load_folder(folder)
     if not config.get("complete", True):
         log(f"{folder} is PARTIAL ({config['partial']['iterations']} of {config['partial']['planned_iterations']} "
             "iterations): these are the policies where it stopped")
@@ -155,12 +155,13 @@ def main(argv=None) -> int:
             print(f"error: {name} must be >= 1, got {value}", file=sys.stderr)
             return 2
     try:
-        _, p = load_folder(folder)
-        if args.gif and not any(renderable(e) for e in p.envs):
+        config, p = load_folder(folder)
+        drawable = {e for e in p.envs if renderable(e)} if args.gif else set()
+        if args.gif and not drawable:
             raise ValueError(f"--gif: envs.render draws our MJX tasks only, not {', '.join(p.envs)}")
-        if args.run is not None and not 0 <= args.run < len(json.loads((folder / "config.json").read_text())["runs"]):
+        if args.run is not None and not 0 <= args.run < len(config["runs"]):
             raise ValueError(f"--run {args.run}: not a run of this folder")
-        rows, policies = evaluate(folder, args.episodes, args.seed)
+        rows, policies = evaluate(folder, config, p, args.episodes, args.seed)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -193,7 +194,7 @@ def main(argv=None) -> int:
     print(f"\nwrote {folder / 'eval.csv'}")
 
     if args.gif:
-        drawn = [r for r in per_run if renderable(info[r]["env"])]
+        drawn = [r for r in per_run if info[r]["env"] in drawable]
         run = args.run if args.run is not None else max(drawn, key=lambda r: np.mean(per_run[r]))
         render(policies, run, info[run]["env"], args.gif_steps, args.gif, args.seed)
         print(f"wrote {args.gif} (run {run}, {args.gif_steps} steps)")
