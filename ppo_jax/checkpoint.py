@@ -54,6 +54,28 @@ def save(path, state) -> Path:
     return path
 
 
+def _read_stored(ckpt, path) -> dict:
+    """The checkpoint's nested dict as NumPy arrays, whatever state wrote it."""
+    meta = ckpt.metadata(path)
+    return ckpt.restore(path, _zeros_of(getattr(meta, "item_metadata", meta)))  # older orbax: the tree
+
+
+def keep(path, dst, fields: tuple[str, ...] = ("params", "obs_stats")) -> Path:
+    """Copy only these top-level fields of the checkpoint at `path` to a new one at `dst`.
+
+    A trained policy needs its params and observation normalizer, a fraction of a whole
+    TrainState (whose env state holds the MJX data of every env); `restore(dst, like,
+    fields=fields)` reads it back.
+    """
+    path = Path(path).absolute()
+    with ocp.StandardCheckpointer() as ckpt:
+        stored = _read_stored(ckpt, path)
+    missing = [f for f in fields if f not in stored]
+    if missing:
+        raise ValueError(f"{path}: the checkpoint has no {', '.join(missing)}; it has {', '.join(sorted(stored))}")
+    return save(dst, {f: stored[f] for f in fields})
+
+
 def restore(path, like, fields: tuple[str, ...] | None = None):
     """Read a state written by `save`, with the structure, shapes and dtypes of `like`
     (arrays, or `jax.ShapeDtypeStruct`s such as `jax.eval_shape` gives).
@@ -68,8 +90,7 @@ def restore(path, like, fields: tuple[str, ...] | None = None):
         path = Path(path).absolute()
         # with fields, whatever the checkpoint holds, read as NumPy (so also on another device)
         if fields:
-            meta = ckpt.metadata(path)
-            stored = ckpt.restore(path, _zeros_of(getattr(meta, "item_metadata", meta)))  # older orbax: the tree
+            stored = _read_stored(ckpt, path)
         else:
             stored = ckpt.restore(path, _nested(zeros))
 

@@ -52,3 +52,28 @@ def test_fields_restore_by_name_from_a_differently_shaped_state(tmp_path):
         assert "new" in str(e) or "old" in str(e)
     else:
         raise AssertionError("a whole-state restore into another structure must fail")
+
+
+def test_keep_copies_the_chosen_fields_only(tmp_path):
+    """A policy kept apart from its TrainState: params and normalizer come back equal, the
+    env state is gone from the copy, and a field the checkpoint lacks is named in the error."""
+    saved = {"params": {"w": np.arange(6.0, dtype=np.float32).reshape(2, 3)},
+             "obs_stats": {"mean": np.full(3, 0.5, np.float32)}, "env_state": {"qpos": np.ones((64, 7))}}
+    checkpoint.save(tmp_path / "s", saved)
+    checkpoint.keep(tmp_path / "s", tmp_path / "k", fields=("params", "obs_stats"))
+    like = jax.eval_shape(lambda: saved)
+    back = checkpoint.restore(tmp_path / "k", like, fields=("params", "obs_stats"))
+    np.testing.assert_array_equal(back["params"]["w"], saved["params"]["w"])
+    np.testing.assert_array_equal(back["obs_stats"]["mean"], saved["obs_stats"]["mean"])
+    try:
+        checkpoint.restore(tmp_path / "k", like, fields=("env_state",))
+    except ValueError as e:
+        assert "env_state/qpos" in str(e)
+    else:
+        raise AssertionError("the kept copy must not hold env_state")
+    try:
+        checkpoint.keep(tmp_path / "s", tmp_path / "k2", fields=("params", "returns"))
+    except ValueError as e:
+        assert "returns" in str(e) and "env_state" in str(e)
+    else:
+        raise AssertionError("keeping a field the checkpoint lacks must fail")
