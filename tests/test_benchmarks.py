@@ -47,3 +47,21 @@ def test_sweep_run_row():
     row = _load("throughput").sweep_run("cartpole", runs=2, iterations=1)
     assert row["runs"] == 2 and row["total_envs"] == 128
     assert row["compile_s"] > 0 and math.isfinite(row["env_steps_per_s"]) and row["env_steps_per_s"] > 0
+
+
+def test_determinism_compare_names_what_differs():
+    """Hand-made metrics tables: equal cells (NaN too) are not differences; a changed cell is
+    reported with its largest |diff| and first place; tables of another plan are refused."""
+    compare = _load("determinism").compare
+    base = [{"run": "0", "seed": "0", "variant": "v", "env": "e", "env_steps": "2048",
+             "episode_return": "nan", "policy_loss": "0.5", "value_loss": "1.0"},
+            {"run": "0", "seed": "0", "variant": "v", "env": "e", "env_steps": "4096",
+             "episode_return": "10.0", "policy_loss": "0.25", "value_loss": "2.0"}]
+    assert compare(base, [dict(r) for r in base]) == {}
+    other = [dict(r) for r in base]
+    other[1]["policy_loss"] = "0.125"
+    other[1]["value_loss"] = "2.0000"  # same number, other text
+    assert compare(base, other) == {"policy_loss": {"max_abs_diff": 0.125, "first_run": 0,
+                                                    "first_env_steps": 4096, "rows": 1}}
+    with pytest.raises(ValueError, match="same plan"):
+        compare(base, base[:1])
