@@ -61,7 +61,21 @@ class Reacher(MjxTask):
                             {"reward_dist": dist, "reward_ctrl": ctrl_reward})
 
 
-class Pusher(MjxTask):
+class _Arm7(MjxTask):
+    """Pusher, Thrower, Striker: obs = arm qpos[:7], qvel[:7], then the xpos of the three bodies
+    named in `tracked` (the arm's tip, the object, the goal), which are set as attributes."""
+
+    tracked: tuple[str, str, str]
+
+    def __init__(self, **options):
+        super().__init__(**options)
+        self._tracked = tuple(self.body_id(n) for n in self.tracked)
+
+    def observe(self, data):
+        return jnp.concatenate([data.qpos[:7], data.qvel[:7], *(data.xpos[i] for i in self._tracked)])
+
+
+class Pusher(_Arm7):
     """Gymnasium Pusher-v5: obs 23, 7 actions in [-2, 2], 100 steps, no termination.
 
     obs: arm qpos[:7], qvel[:7], xpos of tips_arm, object, goal. Reward after the step:
@@ -74,13 +88,11 @@ class Pusher(MjxTask):
     observation_size, xml, frame_skip, max_episode_steps = 23, "pusher_v5.xml", 5, 100
     reward_near_weight, reward_dist_weight, reward_control_weight = 0.5, 1.0, 0.1
 
+    tracked = ("tips_arm", "object", "goal")
+
     def __init__(self, **options):
         super().__init__(**options)
-        self.tips_arm, self.object, self.goal = (self.body_id(n) for n in ("tips_arm", "object", "goal"))
-
-    def observe(self, data):
-        return jnp.concatenate([data.qpos[:7], data.qvel[:7], data.xpos[self.tips_arm],
-                                data.xpos[self.object], data.xpos[self.goal]])
+        self.tips_arm, self.object, self.goal = self._tracked
 
     def reset(self, key) -> EnvState:
         kc, kv = jax.random.split(key)
@@ -106,7 +118,7 @@ class Pusher(MjxTask):
         return self.advance(state, data, self.observe(data), dist + ctrl_reward + near, False, info)
 
 
-class Thrower(MjxTask):
+class Thrower(_Arm7):
     """gym Thrower-v2 (gym 0.21.0): obs 23, 7 actions (ctrlrange ±10 ×4, ±15 ×3), 100 steps.
 
     obs: arm qpos[:7], qvel[:7], xpos of r_wrist_roll_link, ball, goal. Reward, from the
@@ -119,13 +131,11 @@ class Thrower(MjxTask):
 
     observation_size, xml, frame_skip, max_episode_steps = 23, "thrower.xml", 5, 100
 
+    tracked = ("r_wrist_roll_link", "ball", "goal")
+
     def __init__(self, **options):
         super().__init__(**options)
-        self.wrist, self.ball, self.goal = (self.body_id(n) for n in ("r_wrist_roll_link", "ball", "goal"))
-
-    def observe(self, data):
-        return jnp.concatenate([data.qpos[:7], data.qvel[:7], data.xpos[self.wrist],
-                                data.xpos[self.ball], data.xpos[self.goal]])
+        self.wrist, self.ball, self.goal = self._tracked
 
     def reset(self, key) -> EnvState:
         kg, kv = jax.random.split(key)
@@ -151,7 +161,7 @@ class Thrower(MjxTask):
                             {"reward_dist": dist, "reward_ctrl": ctrl_reward}, (hit, hit_xy))
 
 
-class Striker(MjxTask):
+class Striker(_Arm7):
     """gym Striker-v2 (gym 0.21.0): obs 23, 7 actions in [-3, 3], 100 steps.
 
     obs: arm qpos[:7], qvel[:7], xpos of tips_arm, object, goal. Reward, from the state
@@ -173,13 +183,11 @@ class Striker(MjxTask):
     observation_size, xml, frame_skip, max_episode_steps = 23, "striker.xml", 5, 100
     strike_threshold = 0.1
 
+    tracked = ("tips_arm", "object", "goal")
+
     def __init__(self, **options):
         super().__init__(**options)
-        self.tips_arm, self.object, self.goal = (self.body_id(n) for n in ("tips_arm", "object", "goal"))
-
-    def observe(self, data):
-        return jnp.concatenate([data.qpos[:7], data.qvel[:7], data.xpos[self.tips_arm],
-                                data.xpos[self.object], data.xpos[self.goal]])
+        self.tips_arm, self.object, self.goal = self._tracked
 
     def reset(self, key) -> EnvState:
         kg, kv = jax.random.split(key)
