@@ -6,6 +6,7 @@ once every file is written; `load_run_folder` reads it back without pandas.
 from __future__ import annotations
 
 import csv
+import gzip
 import json
 import math
 import os
@@ -425,11 +426,15 @@ def load_run_folder(path) -> dict:
     """{"config": dict, "rows": column -> array [R·I]} from a folder written by write_run_folder.
 
     run, seed, diverged are int arrays; variant, env str arrays; every other column float.
-    `pandas.read_csv(path / "metrics.csv")` reads the same table.
+    `pandas.read_csv(path / "metrics.csv")` reads the same table. A folder whose metrics.csv
+    was gzipped to metrics.csv.gz (as the committed GPU results are) reads the same.
     """
     folder = Path(path)
     config = json.loads((folder / "config.json").read_text())
-    with open(folder / "metrics.csv", newline="") as f:
+    plain = folder / "metrics.csv"
+    opener = (lambda: open(plain, newline="")) if plain.exists() or not (folder / "metrics.csv.gz").exists() \
+        else (lambda: gzip.open(folder / "metrics.csv.gz", "rt", newline=""))
+    with opener() as f:
         reader = csv.reader(f)
         header = next(reader)
         columns = list(zip(*reader)) or [()] * len(header)
