@@ -431,10 +431,9 @@ def load_run_folder(path) -> dict:
     """
     folder = Path(path)
     config = json.loads((folder / "config.json").read_text())
-    plain = folder / "metrics.csv"
-    opener = (lambda: open(plain, newline="")) if plain.exists() or not (folder / "metrics.csv.gz").exists() \
-        else (lambda: gzip.open(folder / "metrics.csv.gz", "rt", newline=""))
-    with opener() as f:
+    plain, packed = folder / "metrics.csv", folder / "metrics.csv.gz"
+    with (gzip.open(packed, "rt", newline="") if packed.exists() and not plain.exists()
+          else open(plain, newline="")) as f:
         reader = csv.reader(f)
         header = next(reader)
         columns = list(zip(*reader)) or [()] * len(header)
