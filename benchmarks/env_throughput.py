@@ -12,7 +12,9 @@ and the first run are timed apart (each phase's end printed on stderr), then the
 --repeats runs. The Gymnasium-faithful tasks keep their XML's solver settings (Newton, up to
 100 iterations, 50 line-search steps); `--opt iterations=1 --opt ls_iterations=4` sets MuJoCo
 options as Brax's Ant and Humanoid do, for a like-for-like comparison (the tasks are then no
-longer Gymnasium's; brax_* tasks ignore --opt). Prints a table; writes env_throughput.json to
+longer Gymnasium's; brax_* tasks ignore --opt). `--linesearch scan` runs MJX's own fixed-length
+Newton line search instead of ppo_jax's early-exit one (the same physics; envs.mujoco_base).
+Prints a table; writes env_throughput.json to
 --out (default $OUT, else runs/) after each task, "complete": true once all are done.
 """
 from __future__ import annotations
@@ -33,6 +35,7 @@ import mujoco
 import numpy as np
 
 import envs
+from envs.mujoco_base import LINESEARCH
 from experiments.report import write_atomic
 
 # Pusher, Thrower and Striker come last, so that a run cut off by a time limit still has the other
@@ -44,11 +47,11 @@ FAITHFUL = ["reacher", "inverted_pendulum", "inverted_double_pendulum", "halfche
 BRAX = ["brax_ant", "brax_hopper", "brax_humanoid"]
 
 
-def _physics(name: str, wrapped: bool, options: dict):
+def _physics(name: str, wrapped: bool, options: dict, linesearch: str = "while"):
     """The object whose reset/step are timed, and its action bounds [nu] (float32)."""
     env = envs.make(name)
-    if options and not name.startswith("brax_"):
-        env = envs.EpisodeWrapper(type(env.env)(**options), env.max_episode_steps)
+    if (options or linesearch != "while") and not name.startswith("brax_"):
+        env = envs.EpisodeWrapper(type(env.env)(linesearch=linesearch, **options), env.max_episode_steps)
     if wrapped:
         task = env
     elif name.startswith("brax_"):
@@ -66,10 +69,10 @@ def _progress(message: str) -> None:
 
 
 def throughput(name: str, num_envs: int, steps: int, repeats: int, wrapped: bool = False,
-               options: dict | None = None) -> dict:
+               options: dict | None = None, linesearch: str = "while") -> dict:
     """Env steps/s of `name` at `num_envs` envs; tracing, compiling and the first run timed apart."""
     options = {} if name.startswith("brax_") else dict(options or {})
-    task, low, high = _physics(name, wrapped, options)
+    task, low, high = _physics(name, wrapped, options, linesearch)
     reset = jax.jit(jax.vmap(task.reset))
     step = jax.vmap(task.step)
 
@@ -82,7 +85,8 @@ def throughput(name: str, num_envs: int, steps: int, repeats: int, wrapped: bool
             state = jax.vmap(task.refresh)(state)
         return jax.lax.scan(body, state, jax.random.split(key, steps))[0]
 
-    row = {"env": name, "num_envs": num_envs, "steps": steps, "wrapped": wrapped, "options": options}
+    row = {"env": name, "num_envs": num_envs, "steps": steps, "wrapped": wrapped, "options": options,
+           "linesearch": None if name.startswith("brax_") else linesearch}
     t = time.perf_counter()
     keys = jax.random.split(jax.random.key(0), num_envs)
     lowered = (reset.lower(keys), roll.lower(jax.eval_shape(reset, keys), jax.random.key(1)))
@@ -114,6 +118,9 @@ def main(argv=None):
     p.add_argument("--wrapped", action="store_true", help="time EpisodeWrapper's step, not the task's")
     p.add_argument("--opt", action="append", default=[], metavar="NAME=VALUE",
                    help="MuJoCo option for the faithful tasks, e.g. iterations=1 (repeatable)")
+    p.add_argument("--linesearch", choices=LINESEARCH, default="while",
+                   help="the faithful tasks' Newton line search: stop once converged (while, the "
+                        "default) or MJX's fixed-length scan; the same physics")
     p.add_argument("--out", default=os.environ.get("OUT") or "runs")
     args = p.parse_args(argv)
     options = {}
@@ -133,7 +140,8 @@ def main(argv=None):
     device = jax.devices()[0]
     print(f"device: {device.platform} {device.device_kind}; XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r}; "
           f"{args.envs} envs x {args.steps} steps, "
-          f"best of {args.repeats}{', wrapped' if args.wrapped else ''}{f', options {options}' if options else ''}")
+          f"best of {args.repeats}{', wrapped' if args.wrapped else ''}{f', options {options}' if options else ''}, "
+          f"line search {args.linesearch}")
     print(f"{'task':<26}{'steps/s':>14}{'best run s':>12}{'first run s':>13}{'compile s':>11}{'lower s':>9}")
     rows = []
     result = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
@@ -144,7 +152,7 @@ def main(argv=None):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     for name in names:
-        row = throughput(name, args.envs, args.steps, args.repeats, args.wrapped, options)
+        row = throughput(name, args.envs, args.steps, args.repeats, args.wrapped, options, args.linesearch)
         rows.append(row)
         print(f"{row['env']:<26}{row['env_steps_per_s']:>14,.0f}{row['best_run_s']:>12.3f}"
               f"{row['first_run_s']:>13.2f}{row['compile_s']:>11.1f}{row['lower_s']:>9.1f}", flush=True)

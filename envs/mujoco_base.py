@@ -22,6 +22,7 @@ Gymnasium without float32 rounding). Observations, rewards and flags are float32
 """
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +32,11 @@ import mujoco
 import numpy as np
 from flax import struct
 from mujoco import mjx
+
+try:  # MJX's Newton line search (mujoco-mjx 3.17 to 4.1 at least)
+    from mujoco.mjx._src import solver as _mjx_solver
+except ImportError:  # pragma: no cover - a future MJX without that module
+    _mjx_solver = None
 
 from envs.core import EnvState, new_state
 
@@ -57,6 +63,45 @@ def load_model(xml: str, **options) -> mujoco.MjModel:
             raise ValueError(f"unknown MuJoCo option {name!r} for {xml}")
         setattr(model.opt, name, value)
     return model
+
+
+LINESEARCH = ("while", "scan")
+
+
+def _until_done(cond_fun, body_fun, init_val, max_iter):
+    """`body_fun` applied while `cond_fun` holds, at most `max_iter` times: a while loop.
+
+    MJX runs its Newton line search as a `lax.scan` of `ls_iterations` steps, each a
+    `lax.cond` that does nothing once the search has converged (so that it stays
+    reverse-differentiable). Under `vmap` a cond becomes a select, so every one of the
+    steps is computed for every env: 50 for the Gymnasium models, where a few are needed.
+    This loop stops once every env of the batch is done and holds a done env's values, so
+    each env's result is the same as the scan's (bitwise on the CPU, tests/test_mujoco_envs.py);
+    what is lost is reverse-mode differentiation through the physics, which nothing here uses.
+    """
+    def cond(carry):
+        return (carry[0] < max_iter) & cond_fun(carry[1])
+
+    def body(carry):
+        return carry[0] + 1, body_fun(carry[1])
+
+    return jax.lax.while_loop(cond, body, (jnp.zeros((), jnp.int32), init_val))[1]
+
+
+@contextlib.contextmanager
+def _linesearch(kind: str):
+    """While tracing under it, MJX's solver runs its line search as `kind` ("while": `_until_done`;
+    "scan": MJX's own). It swaps a function of MJX's solver module for the duration of a trace
+    only, so programs traced outside it (Brax's envs, say) keep MJX's scan."""
+    if kind == "scan" or _mjx_solver is None or not hasattr(_mjx_solver, "_while_loop_scan"):
+        yield
+        return
+    original = _mjx_solver._while_loop_scan
+    _mjx_solver._while_loop_scan = _until_done
+    try:
+        yield
+    finally:
+        _mjx_solver._while_loop_scan = original
 
 
 def uniform(key, shape, scale):
@@ -86,7 +131,9 @@ class MjxTask:
     `needs_cfrc_ext` (run rne_postconstraint after each step, as Gymnasium's
     `_step_mujoco_simulation` does). Keyword arguments of the constructor override further
     mjOption fields (e.g. the solver's `iterations`, for speed); the task is then no longer
-    Gymnasium's.
+    Gymnasium's. `linesearch`: "while" (default) stops MJX's Newton line search once it has
+    converged, "scan" runs MJX's own fixed-length version; the physics is the same
+    (`_until_done`), "while" is about twice as fast on a CPU.
     """
 
     observation_size: int
@@ -97,7 +144,10 @@ class MjxTask:
     needs_cfrc_ext: bool = False
     discrete = False
 
-    def __init__(self, **options):
+    def __init__(self, linesearch: str = "while", **options):
+        if linesearch not in LINESEARCH:
+            raise ValueError(f"linesearch={linesearch!r}; choose from {', '.join(LINESEARCH)}")
+        self.linesearch = linesearch
         self.mj_model = load_model(self.xml, **{**self.options, **options})
         self.model = mjx.put_model(self.mj_model)
         self.init_qpos = jnp.asarray(self.mj_model.qpos0)
@@ -119,7 +169,8 @@ class MjxTask:
         """Fresh data at (qpos, qvel) with positions and velocities propagated (mj_forward)."""
         data = mjx.make_data(self.model)
         data = data.replace(qpos=jnp.asarray(qpos, data.qpos.dtype), qvel=jnp.asarray(qvel, data.qvel.dtype))
-        return mjx.forward(self.model, data)
+        with _linesearch(self.linesearch):
+            return mjx.forward(self.model, data)
 
     def clip(self, action):
         return jnp.clip(action, self.action_low, self.action_high)
@@ -127,7 +178,8 @@ class MjxTask:
     def simulate(self, data: mjx.Data, ctrl) -> mjx.Data:
         """`frame_skip` physics steps under control `ctrl` (already clipped)."""
         data = data.replace(ctrl=jnp.asarray(ctrl, data.ctrl.dtype))
-        data = jax.lax.fori_loop(0, self.frame_skip, lambda _, d: mjx.step(self.model, d), data)
+        with _linesearch(self.linesearch):
+            data = jax.lax.fori_loop(0, self.frame_skip, lambda _, d: mjx.step(self.model, d), data)
         if self.needs_cfrc_ext:
             data = mjx.rne_postconstraint(self.model, data)
         return data

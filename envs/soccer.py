@@ -137,9 +137,9 @@ class _Soccer:
     default_config: SoccerConfig
     torso = "torso"
 
-    def __init__(self, config: SoccerConfig | None = None, **options):
+    def __init__(self, config: SoccerConfig | None = None, linesearch: str = "while", **options):
         self.config = cfg = config or self.default_config
-        super().__init__(**options)  # the base task, for its constants and agent sizes
+        super().__init__(linesearch=linesearch, **options)  # the base task, for its constants and agent sizes
         self.agent_nq, self.agent_nv, self.agent_nbody = self.mj_model.nq, self.mj_model.nv, self.mj_model.nbody
         self.mj_model = build_scene(self.xml, cfg, {**self.options, **options})
         self.model = mjx.put_model(self.mj_model)

@@ -395,3 +395,45 @@ def test_float64_definitions_match_reference(name):
     resync = resync_errors(name, r, **theirs)
     free = free_errors(name, r, free_steps, **theirs)
     assert max(resync) <= resync_tol and max(free) <= free_tol, (name, resync, free)
+
+
+def test_early_exit_line_search_is_mjx_scan_exactly():
+    """envs.mujoco_base runs MJX's Newton line search as a while loop that stops once converged
+    instead of MJX's fixed-length scan of no-op conds (every step computed under vmap).
+    On a toy loop the two agree element for element; on HalfCheetah (contacts with the floor,
+    the cheapest MJX compile here) a vmapped rollout is bitwise the same either way."""
+    from mujoco.mjx._src import solver as mjx_solver
+
+    from envs import mujoco_base
+
+    x = jax.numpy.array([0.0, 3.0, 7.0, 4.5])
+    for max_iter in (0, 1, 4, 10):
+        args = (lambda v: v < 5.0, lambda v: v + 1.0, x, max_iter)
+        np.testing.assert_array_equal(jax.vmap(lambda v: mjx_solver._while_loop_scan(*args[:2], v, max_iter))(x),
+                                      jax.vmap(lambda v: mujoco_base._until_done(*args[:2], v, max_iter))(x))
+    original = mjx_solver._while_loop_scan
+    with mujoco_base._linesearch("while"):
+        assert mjx_solver._while_loop_scan is mujoco_base._until_done
+    with mujoco_base._linesearch("scan"):
+        assert mjx_solver._while_loop_scan is original
+    assert mjx_solver._while_loop_scan is original
+    with pytest.raises(ValueError, match="linesearch='fast'.*while, scan"):
+        envs.make("halfcheetah").env.__class__(linesearch="fast")
+
+    num_envs, steps = 4, 40
+    actions = np.random.default_rng(2).uniform(-1, 1, (steps, num_envs, 6)).astype(np.float32)
+    out = {}
+    for kind in mujoco_base.LINESEARCH:
+        task = envs.make("halfcheetah").env.__class__(linesearch=kind)
+
+        @jax.jit
+        def run(keys, actions):
+            def one(s, a):
+                s = jax.vmap(task.step)(s, a)
+                return s, (s.obs, s.reward, s.inner.data._impl.ncon)
+            return jax.lax.scan(one, jax.vmap(task.reset)(keys), actions)[1]
+
+        out[kind] = jax.device_get(run(jax.random.split(jax.random.key(0), num_envs), actions))
+    assert np.max(out["scan"][2]) > 0  # the floor was touched: the solver had contacts to solve
+    np.testing.assert_array_equal(out["while"][0], out["scan"][0])
+    np.testing.assert_array_equal(out["while"][1], out["scan"][1])
