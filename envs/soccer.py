@@ -52,7 +52,8 @@ Reset: the body as its base task does (qpos0 + U(±reset_noise_scale) on the bod
 base task's qvel noise on its qvel); the ball at ball_xy + U(±ball_noise) per axis, on the
 floor, at rest.
 
-Speed (MJX on a 2-core CPU, jax 0.10.2, 32 envs, random actions): soccer_walker2d ≈ 190 env
+Speed (MJX on a 2-core CPU, jax 0.10.2, 32 envs, random actions, before the early-exit line search
+of envs.mujoco_base): soccer_walker2d ≈ 190 env
 steps/s against walker2d's ≈ 290 (the ball adds 8 collision pairs). Walker2d-v5's RK4
 integrator is kept; `SoccerWalker2d(integrator=mujoco.mjtIntegrator.mjINT_EULER)` runs ≈ 3x
 faster (≈ 600 steps/s) but changes the body's dynamics.
