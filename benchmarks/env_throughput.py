@@ -49,9 +49,7 @@ BRAX = ["brax_ant", "brax_hopper", "brax_humanoid"]
 
 def _physics(name: str, wrapped: bool, options: dict, linesearch: str = "while"):
     """The object whose reset/step are timed, and its action bounds [nu] (float32)."""
-    env = envs.make(name)
-    if (options or linesearch != "while") and not name.startswith("brax_"):
-        env = envs.EpisodeWrapper(type(env.env)(linesearch=linesearch, **options), env.max_episode_steps)
+    env = envs.make(name) if name.startswith("brax_") else envs.make(name, linesearch=linesearch, **options)
     if wrapped:
         task = env
     elif name.startswith("brax_"):

@@ -41,10 +41,10 @@ from envs.wrappers import EpisodeWrapper
 
 
 def _module(module, cls_name, *args):
-    """A lazy constructor: envs.<module>.<cls_name>(*args), imported only when built."""
-    def build():
+    """A lazy constructor: envs.<module>.<cls_name>(*args, **options), imported only when built."""
+    def build(**options):
         import importlib
-        return getattr(importlib.import_module(f"envs.{module}"), cls_name)(*args)
+        return getattr(importlib.import_module(f"envs.{module}"), cls_name)(*args, **options)
     return build
 
 
@@ -101,9 +101,10 @@ def backend(name: str) -> str:
     return _REGISTRY[canonical(name)][2]
 
 
-def make(name: str, max_episode_steps: int | None = None) -> EpisodeWrapper:
-    """The task `name` with its time limit (the task's default unless given)."""
-    task = _REGISTRY[canonical(name)][0]()
+def make(name: str, max_episode_steps: int | None = None, **options) -> EpisodeWrapper:
+    """The task `name` with its time limit (the task's default unless given); `options` go to
+    the task's constructor (an MJX task's mjOption fields and `linesearch`, say)."""
+    task = _REGISTRY[canonical(name)][0](**options)
     return EpisodeWrapper(task, max_episode_steps or task.max_episode_steps)
 
 

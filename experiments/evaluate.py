@@ -58,9 +58,7 @@ def greedy(trainer):
     task = trainer.env.env
     if task.discrete:
         return lambda state, obs, hp: jnp.argmax(trainer.policy(state, obs, hp), axis=-1)
-    low = jnp.broadcast_to(jnp.asarray(task.action_low, jnp.float32), (task.action_size,))
-    high = jnp.broadcast_to(jnp.asarray(task.action_high, jnp.float32), (task.action_size,))
-    return lambda state, obs, hp: jnp.clip(trainer.policy(state, obs, hp)[0], low, high)
+    return lambda state, obs, hp: jnp.clip(trainer.policy(state, obs, hp)[0], task.action_low, task.action_high)
 
 
 def renderable(env_name: str) -> bool:

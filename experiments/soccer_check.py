@@ -38,6 +38,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from experiments.evaluate import greedy
 from experiments.report import write_atomic
 from ppo_jax import Config, HParams, make_trainer
 
@@ -66,8 +67,7 @@ def make_evaluate(trainer, hp, episodes: int):
     the time limit; steps after an episode's end are masked out.
     """
     task, limit = trainer.env.env, trainer.env.max_episode_steps
-    low = jnp.broadcast_to(jnp.asarray(task.action_low, jnp.float32), (task.action_size,))
-    high = jnp.broadcast_to(jnp.asarray(task.action_high, jnp.float32), (task.action_size,))
+    act = greedy(trainer)
     step = jax.vmap(task.step)
 
     @jax.jit
@@ -85,9 +85,9 @@ def make_evaluate(trainer, hp, episodes: int):
         def body(carry):
             t, s, alive, stats, k = carry
             k, k_now = jax.random.split(k)
-            mean, _ = trainer.policy(state, s.obs, hp)
-            noise = jax.random.uniform(k_now, mean.shape, minval=low, maxval=high)
-            s = step(s, jnp.where(use_random, noise, jnp.clip(mean, low, high)))
+            noise = jax.random.uniform(k_now, (episodes, task.action_size),
+                                       minval=task.action_low, maxval=task.action_high)
+            s = step(s, jnp.where(use_random, noise, act(state, s.obs, hp)))
             stats = {"ball_progress": stats["ball_progress"] + alive * s.info["ball_progress"],
                      "scored": stats["scored"] + alive * s.info["scored"],
                      "length": stats["length"] + alive,

@@ -418,13 +418,13 @@ def test_early_exit_line_search_is_mjx_scan_exactly():
         assert mjx_solver._while_loop_scan is original
     assert mjx_solver._while_loop_scan is original
     with pytest.raises(ValueError, match="linesearch='fast'.*while, scan"):
-        envs.make("halfcheetah").env.__class__(linesearch="fast")
+        envs.make("halfcheetah", linesearch="fast")
 
     num_envs, steps = 4, 40
     actions = np.random.default_rng(2).uniform(-1, 1, (steps, num_envs, 6)).astype(np.float32)
     out = {}
     for kind in mujoco_base.LINESEARCH:
-        task = envs.make("halfcheetah").env.__class__(linesearch=kind)
+        task = envs.make("halfcheetah", linesearch=kind).env
 
         @jax.jit
         def run(keys, actions):
