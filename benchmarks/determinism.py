@@ -6,7 +6,8 @@ compare the metrics.csv files they write.
 
 Each repeat is a fresh process (its own compile, or the persistent cache's program), writing
 <out>/repeat-<i>/. Prints, for every numeric column that differs from the first repeat, the largest
-absolute difference and the first (run, env_steps) where it differs; writes <out>/determinism.json.
+absolute difference and the first (run, env_steps) where it differs; writes <out>/determinism.json
+(with the first repeat's device, jax version and date).
 """
 from __future__ import annotations
 
@@ -75,7 +76,9 @@ def main(argv: list[str] | None = None) -> int:
         walls.append(time.perf_counter() - t)
         tables.append(read_metrics(folder))
     diffs = [compare(tables[0], t) for t in tables[1:]]
+    first = json.loads((args.out / "repeat-0" / "config.json").read_text())
     result = {"sweep_args": sweep_args, "XLA_FLAGS": flags, "repeats": args.repeats,
+              **{k: first.get(k) for k in ("device", "device_kind", "jax", "date")},
               "rows": len(tables[0]), "wall_s": walls, "identical": not any(diffs),
               "differences_from_repeat_0": diffs}
     args.out.mkdir(parents=True, exist_ok=True)
