@@ -95,18 +95,12 @@ def make_play(trainer, episodes: int):
     return play
 
 
-def evaluate(folder: Path, config: dict, p: sweep.Plan, episodes: int, seed: int, log=print):
-    """Rows {run, env, variant, seed, episode, return, length} of every run's episodes, and
-    {run: (trainer, vmapped state, hp, position in it)} for rendering; config and p as
-    `load_folder` gives them."""
+def restore_programs(folder: Path, config: dict, p: sweep.Plan, log=print):
+    """Yield (env name, trainer, vmapped state, hp, plan indices) for each program of the
+    folder whose state was saved (params and observation normalizer restored; the rest zeros)."""
     import jax
     from ppo_jax import checkpoint, make_trainer, stack
 
-    if not config.get("complete", True):
-        log(f"{folder} is PARTIAL ({config['partial']['iterations']} of {config['partial']['planned_iterations']} "
-            "iterations): these are the policies where it stopped")
-    run_of = {(r["env"], r["variant"], r["seed"]): r["run"] for r in config["runs"]}
-    rows, policies = [], {}
     for env_name in p.envs:
         for n, (key, index) in enumerate(p.programs.items()):
             saved = folder / "state" / f"{env_name}-{n}"
@@ -120,16 +114,31 @@ def evaluate(folder: Path, config: dict, p: sweep.Plan, episodes: int, seed: int
             # from a state whose env part another MJX version wrote
             state = checkpoint.restore(saved, jax.eval_shape(jax.vmap(trainer.init), keys, hp),
                                        fields=("params", "obs_stats"))
-            log(f"{env_name}-{n}: {len(index)} runs × {episodes} episodes of up to "
-                f"{trainer.env.max_episode_steps} steps, deterministic (compiling)")
-            play = jax.jit(jax.vmap(make_play(trainer, episodes), in_axes=(0, 0, None)))
-            ret, length = jax.device_get(play(state, hp, jax.random.key(seed)))
-            for j, i in enumerate(index):
-                run = run_of[(env_name, p.runs[i]["variant"], p.runs[i]["seed"])]
-                policies[run] = (trainer, state, hp, j)
-                rows += [{"run": run, "env": env_name, "variant": p.runs[i]["variant"],
-                          "seed": p.runs[i]["seed"], "episode": e, "return": float(ret[j, e]),
-                          "length": int(length[j, e])} for e in range(episodes)]
+            yield env_name, trainer, state, hp, index
+
+
+def evaluate(folder: Path, config: dict, p: sweep.Plan, episodes: int, seed: int, log=print):
+    """Rows {run, env, variant, seed, episode, return, length} of every run's episodes, and
+    {run: (trainer, vmapped state, hp, position in it)} for rendering; config and p as
+    `load_folder` gives them."""
+    import jax
+
+    if not config.get("complete", True):
+        log(f"{folder} is PARTIAL ({config['partial']['iterations']} of {config['partial']['planned_iterations']} "
+            "iterations): these are the policies where it stopped")
+    run_of = {(r["env"], r["variant"], r["seed"]): r["run"] for r in config["runs"]}
+    rows, policies = [], {}
+    for env_name, trainer, state, hp, index in restore_programs(folder, config, p, log):
+        log(f"{env_name}: {len(index)} runs × {episodes} episodes of up to "
+            f"{trainer.env.max_episode_steps} steps, deterministic (compiling)")
+        play = jax.jit(jax.vmap(make_play(trainer, episodes), in_axes=(0, 0, None)))
+        ret, length = jax.device_get(play(state, hp, jax.random.key(seed)))
+        for j, i in enumerate(index):
+            run = run_of[(env_name, p.runs[i]["variant"], p.runs[i]["seed"])]
+            policies[run] = (trainer, state, hp, j)
+            rows += [{"run": run, "env": env_name, "variant": p.runs[i]["variant"],
+                      "seed": p.runs[i]["seed"], "episode": e, "return": float(ret[j, e]),
+                      "length": int(length[j, e])} for e in range(episodes)]
     if not rows:
         raise ValueError(f"{folder}: no saved program state to evaluate")
     return sorted(rows, key=lambda r: (r["run"], r["episode"])), policies

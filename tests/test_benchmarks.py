@@ -65,3 +65,24 @@ def test_determinism_compare_names_what_differs():
                                                     "first_env_steps": 4096, "rows": 1}}
     with pytest.raises(ValueError, match="same plan"):
         compare(base, base[:1])
+
+
+def test_physics_by_action_rows(tmp_path, capsys):
+    """Inverted pendulum, zero actions from the start distribution (|angle| <= 0.01): three steps
+    cannot tip it past Gymnasium's 0.2 rad, so every env-step is alive; random actions may not be."""
+    bench = _load("physics_by_action")
+    assert bench.main(["inverted_pendulum", "--envs", "2", "--steps", "3", "--repeats", "1", "--out", str(tmp_path)]) == 0
+    import json
+    rows = {r["actions"]: r for r in json.loads((tmp_path / "physics_by_action.json").read_text())["rows"]}
+    assert set(rows) == {"uniform", "gaussian", "zero"} and rows["zero"]["alive"] == 1.0
+    assert all(r["env_steps_per_s"] == pytest.approx(2 * 3 / r["seconds"]) for r in rows.values())
+    assert all(0 <= r["alive"] <= 1 for r in rows.values())
+
+
+@pytest.mark.parametrize("argv, message", [(["cartpole"], "only ppo_jax's own MJX tasks"),
+                                          (["nosuchtask"], "unknown env 'nosuchtask'"),
+                                          (["hopper", "--envs", "0"], "--envs 0: must be at least 1")])
+def test_physics_by_action_bad_input(argv, message, capsys):
+    with pytest.raises(SystemExit):
+        _load("physics_by_action").main(argv)
+    assert message in capsys.readouterr().err
