@@ -32,6 +32,9 @@ class _Locomotion(MjxTask):
     skipped_qpos = 1  # leading qpos entries left out of the observation
     qvel_clip: float | None = None
     has_contact_cost = False
+    # whether the observation or x_position at reset reads quantities that only a forward
+    # pass computes (Ant, Humanoid: contact forces, body positions); else the reset skips it
+    reset_needs_forward = False
 
     def x_position(self, data):
         """The position whose velocity along x is rewarded: qpos[0] by default."""
@@ -67,7 +70,7 @@ class _Locomotion(MjxTask):
             qvel = self.init_qvel + self.reset_noise_scale * jax.random.normal(kv, (nv,))
         else:
             qvel = self.init_qvel + uniform(kv, (nv,), self.reset_noise_scale)
-        data = self.set_state(qpos, qvel)
+        data = self.set_state(qpos, qvel, forward=self.reset_needs_forward)
         return self.start(key, data, self.observe(data), {k: 0.0 for k in self._info_keys()})
 
     def step(self, state: EnvState, action) -> EnvState:
@@ -171,7 +174,7 @@ class Ant(_Locomotion):
     ctrl_cost_weight, healthy_reward, terminate_when_unhealthy = 0.5, 1.0, True
     contact_cost_weight, contact_force_range, healthy_z_range = 5e-4, (-1.0, 1.0), (0.2, 1.0)
     reset_noise_scale, qvel_noise, skipped_qpos = 0.1, "normal", 2
-    needs_cfrc_ext = has_contact_cost = True
+    needs_cfrc_ext = has_contact_cost = reset_needs_forward = True
 
     def x_position(self, data):
         return data.xpos[1, 0]  # main_body=1, the torso
@@ -210,7 +213,7 @@ class Humanoid(_Locomotion):
     forward_reward_weight, ctrl_cost_weight, healthy_reward = 1.25, 0.1, 5.0
     contact_cost_weight, contact_cost_max, healthy_z_range = 5e-7, 10.0, (1.0, 2.0)
     terminate_when_unhealthy, reset_noise_scale, skipped_qpos = True, 1e-2, 2
-    needs_cfrc_ext = has_contact_cost = True
+    needs_cfrc_ext = has_contact_cost = reset_needs_forward = True
 
     def x_position(self, data):
         mass = self.model.body_mass  # mass centre, as Gymnasium's mass_center()

@@ -165,10 +165,20 @@ class MjxTask:
             raise ValueError(f"{self.xml} has no body {name!r}")
         return body
 
-    def set_state(self, qpos, qvel) -> mjx.Data:
-        """Fresh data at (qpos, qvel) with positions and velocities propagated (mj_forward)."""
+    def set_state(self, qpos, qvel, forward: bool = True) -> mjx.Data:
+        """Fresh data at (qpos, qvel) with positions and velocities propagated (mj_forward).
+
+        `forward=False` leaves the derived quantities (xpos, contacts, ...) at zero: enough
+        where nothing reads them before the next `simulate`, since `mjx.step` begins with
+        the same forward pass and no quantity it reads is one that forward writes (a test
+        checks that the steps after are bitwise the same). A reset is then a few random
+        numbers instead of a physics pass, which the training program holds once per rollout
+        (the draw of each env's next start), so it compiles faster.
+        """
         data = mjx.make_data(self.model)
         data = data.replace(qpos=jnp.asarray(qpos, data.qpos.dtype), qvel=jnp.asarray(qvel, data.qvel.dtype))
+        if not forward:
+            return data
         with _linesearch(self.linesearch):
             return mjx.forward(self.model, data)
 

@@ -437,3 +437,32 @@ def test_early_exit_line_search_is_mjx_scan_exactly():
     assert np.max(out["scan"][2]) > 0  # the floor was touched: the solver had contacts to solve
     np.testing.assert_array_equal(out["while"][0], out["scan"][0])
     np.testing.assert_array_equal(out["while"][1], out["scan"][1])
+
+
+def test_reset_without_forward_pass_steps_the_same():
+    """The locomotion tasks whose reset observation needs only qpos and qvel skip mj_forward at
+    reset (a smaller program to compile): the first step's `mjx.step` begins with that forward
+    pass anyway. HalfCheetah (the cheapest compile here) vmapped over 4 envs, 30 steps, against
+    the same task with the forward pass kept: bitwise the same obs, rewards and states."""
+    num_envs, steps = 4, 30
+    actions = np.random.default_rng(3).uniform(-1, 1, (steps, num_envs, 6)).astype(np.float32)
+    out = {}
+    for keep in (False, True):
+        task = envs.make("halfcheetah").env
+        assert task.reset_needs_forward is False
+        task.reset_needs_forward = keep
+
+        @jax.jit
+        def run(keys, actions):
+            def one(s, a):
+                s = jax.vmap(task.step)(s, a)
+                return s, (s.obs, s.reward, s.inner.data.qpos, s.inner.data.qvel, s.inner.data._impl.ncon)
+            first = jax.vmap(task.reset)(keys)
+            return first.obs, first.inner.data.xpos, jax.lax.scan(one, first, actions)[1]
+
+        out[keep] = jax.device_get(run(jax.random.split(jax.random.key(1), num_envs), actions))
+    assert np.all(out[False][1] == 0) and np.any(out[True][1] != 0)  # the forward pass did run in one
+    assert np.max(out[True][2][4]) > 0  # the floor was touched
+    np.testing.assert_array_equal(out[False][0], out[True][0])
+    for ours, kept in zip(out[False][2], out[True][2]):
+        np.testing.assert_array_equal(ours, kept)
