@@ -66,8 +66,8 @@ def saved_policies(folder: Path):
     """(env name, label, act(k, obs)) for every saved policy of a run folder."""
     from experiments import evaluate
 
-    config, p = evaluate.load_folder(folder)
-    for env_name, trainer, state, hp, index in evaluate.restore_programs(folder, config, p):
+    _, p = evaluate.load_folder(folder)
+    for env_name, trainer, state, hp, index in evaluate.restore_programs(folder, p):
         act = evaluate.greedy(trainer)
         for j, i in enumerate(index):
             one, h = jax.tree.map(lambda x: x[j], state), jax.tree.map(lambda x: x[j], hp)

@@ -95,7 +95,7 @@ def make_play(trainer, episodes: int):
     return play
 
 
-def restore_programs(folder: Path, config: dict, p: sweep.Plan, log=print):
+def restore_programs(folder: Path, p: sweep.Plan, log=print):
     """Yield (env name, trainer, vmapped state, hp, plan indices) for each program of the
     folder whose state was saved (params and observation normalizer restored; the rest zeros)."""
     import jax
@@ -128,7 +128,7 @@ def evaluate(folder: Path, config: dict, p: sweep.Plan, episodes: int, seed: int
             "iterations): these are the policies where it stopped")
     run_of = {(r["env"], r["variant"], r["seed"]): r["run"] for r in config["runs"]}
     rows, policies = [], {}
-    for env_name, trainer, state, hp, index in restore_programs(folder, config, p, log):
+    for env_name, trainer, state, hp, index in restore_programs(folder, p, log):
         log(f"{env_name}: {len(index)} runs × {episodes} episodes of up to "
             f"{trainer.env.max_episode_steps} steps, deterministic (compiling)")
         play = jax.jit(jax.vmap(make_play(trainer, episodes), in_axes=(0, 0, None)))
