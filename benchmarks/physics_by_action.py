@@ -21,15 +21,18 @@ import argparse
 import datetime
 import json
 import platform
+import sys
 import time
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 import envs
 from experiments.report import write_atomic
+
+sys.path.insert(0, str(Path(__file__).parent))
+from env_throughput import _physics  # noqa: E402  (the task alone and its action bounds)
 
 SOURCES = ("uniform", "gaussian", "zero")
 
@@ -39,7 +42,7 @@ def make_rollout(task, act, n_envs: int, steps: int):
     def rollout(key):
         def step(carry, k):
             s, alive = carry
-            s = jax.vmap(task.step)(s, task.clip(act(k, s.obs)))
+            s = jax.vmap(task.step)(s, act(k, s.obs))  # each task clips to its range
             alive = alive * (1 - s.termination)
             return (s, alive), alive.mean()
 
@@ -51,11 +54,10 @@ def make_rollout(task, act, n_envs: int, steps: int):
     return jax.jit(rollout)
 
 
-def random_actor(source: str, task, n_envs: int):
-    shape = (n_envs, task.action_size)
+def random_actor(source: str, low, high, n_envs: int):
+    """act(key, obs) -> actions [n_envs, nu] of `source`; low, high: the bounds [nu]."""
+    shape = (n_envs, low.shape[0])
     if source == "uniform":
-        low = jnp.broadcast_to(jnp.asarray(task.action_low, jnp.float32), (task.action_size,))
-        high = jnp.broadcast_to(jnp.asarray(task.action_high, jnp.float32), (task.action_size,))
         return lambda k, obs: jax.random.uniform(k, shape, minval=low, maxval=high)
     if source == "gaussian":
         return lambda k, obs: jax.random.normal(k, shape)
@@ -116,18 +118,19 @@ def main(argv=None) -> int:
         jobs += [job for job in saved_policies(a.policy) if job[0] in tasks]
     rows, key = [], jax.random.key(a.seed)
     for name, label, act in jobs:
-        task = envs.make(name).env
-        rollout = make_rollout(task, act or random_actor(label, task, a.envs), a.envs, a.steps)
+        task, low, high = _physics(name, wrapped=False, options={})
+        rollout = make_rollout(task, act or random_actor(label, low, high, a.envs), a.envs, a.steps)
         first, best, alive = measure(rollout, key, a.repeats)
         rows.append({"task": name, "actions": label, "env_steps_per_s": a.envs * a.steps / best,
                      "seconds": best, "first_seconds": first, "alive": alive})
         print(f"{name:10s} {label:16s} {a.envs * a.steps / best:10,.0f} env steps/s  "
               f"(best {best:.2f} s, first {first:.1f} s)  alive {100 * alive:5.1f}%", flush=True)
     a.out.mkdir(parents=True, exist_ok=True)
+    device = jax.devices()[0]
     write_atomic(a.out / "physics_by_action.json", json.dumps({
-        "argv": argv if argv is not None else __import__("sys").argv[1:], "envs": a.envs, "steps": a.steps,
-        "repeats": a.repeats, "seed": a.seed, "rows": rows, "device": str(jax.devices()[0]),
-        "jax": jax.__version__, "python": platform.python_version(),
+        "argv": sys.argv[1:] if argv is None else argv, "envs": a.envs, "steps": a.steps,
+        "repeats": a.repeats, "seed": a.seed, "rows": rows, "device": f"{device.platform} {device.device_kind}",
+        "host": platform.node(), "jax": jax.__version__, "python": platform.python_version(),
         "date": datetime.date.today().isoformat()}, indent=1))
     return 0
 

@@ -32,9 +32,7 @@ class _Locomotion(MjxTask):
     skipped_qpos = 1  # leading qpos entries left out of the observation
     qvel_clip: float | None = None
     has_contact_cost = False
-    # whether the observation or x_position at reset reads quantities that only a forward
-    # pass computes (Ant, Humanoid: contact forces, body positions); else the reset skips it
-    reset_needs_forward = False
+    reset_needs_forward = False  # True where obs or x_position reads derived quantities (Ant, Humanoid)
 
     def x_position(self, data):
         """The position whose velocity along x is rewarded: qpos[0] by default."""

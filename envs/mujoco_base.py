@@ -129,7 +129,9 @@ class MjxTask:
     Class constants: `observation_size`, `xml` (file in `envs/assets`), `frame_skip`,
     `max_episode_steps`, `options` (mjOption overrides MJX needs: a documented deviation),
     `needs_cfrc_ext` (run rne_postconstraint after each step, as Gymnasium's
-    `_step_mujoco_simulation` does). Keyword arguments of the constructor override further
+    `_step_mujoco_simulation` does), `reset_needs_forward` (False where the reset's observation
+    and the first step's reward read only qpos and qvel: the reset then skips mj_forward, see
+    `set_state`). Keyword arguments of the constructor override further
     mjOption fields (e.g. the solver's `iterations`, for speed); the task is then no longer
     Gymnasium's. `linesearch`: "while" (default) stops MJX's Newton line search once it has
     converged, "scan" runs MJX's own fixed-length version; the physics is the same
@@ -142,6 +144,7 @@ class MjxTask:
     max_episode_steps: int = 1000
     options: dict = {}
     needs_cfrc_ext: bool = False
+    reset_needs_forward: bool = True
     discrete = False
 
     def __init__(self, linesearch: str = "while", **options):

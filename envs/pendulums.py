@@ -21,7 +21,7 @@ class InvertedPendulum(MjxTask):
     """
 
     observation_size, xml, frame_skip = 4, "inverted_pendulum.xml", 2
-    reset_noise_scale = 0.01
+    reset_noise_scale, reset_needs_forward = 0.01, False  # the observation is qpos and qvel
 
     def observe(self, data):
         return jnp.concatenate([data.qpos, data.qvel])
@@ -30,7 +30,7 @@ class InvertedPendulum(MjxTask):
         kq, kv = jax.random.split(key)
         qpos = self.init_qpos + uniform(kq, self.init_qpos.shape, self.reset_noise_scale)
         qvel = self.init_qvel + uniform(kv, self.init_qvel.shape, self.reset_noise_scale)
-        data = self.set_state(qpos, qvel, forward=False)  # the observation is qpos and qvel
+        data = self.set_state(qpos, qvel, forward=self.reset_needs_forward)
         return self.start(key, data, self.observe(data), {"reward_survive": 0.0})
 
     def step(self, state: EnvState, action) -> EnvState:
