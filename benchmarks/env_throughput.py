@@ -47,7 +47,7 @@ FAITHFUL = ["reacher", "inverted_pendulum", "inverted_double_pendulum", "halfche
 BRAX = ["brax_ant", "brax_hopper", "brax_humanoid"]
 
 
-def _physics(name: str, wrapped: bool, options: dict, linesearch: str = "while"):
+def _physics(name: str, wrapped: bool, options: dict, linesearch: str = LINESEARCH[0]):
     """The object whose reset/step are timed, and its action bounds [nu] (float32)."""
     env = envs.make(name) if name.startswith("brax_") else envs.make(name, linesearch=linesearch, **options)
     if wrapped:
@@ -116,7 +116,7 @@ def main(argv=None):
     p.add_argument("--wrapped", action="store_true", help="time EpisodeWrapper's step, not the task's")
     p.add_argument("--opt", action="append", default=[], metavar="NAME=VALUE",
                    help="MuJoCo option for the faithful tasks, e.g. iterations=1 (repeatable)")
-    p.add_argument("--linesearch", choices=LINESEARCH, default="while",
+    p.add_argument("--linesearch", choices=LINESEARCH, default=LINESEARCH[0],
                    help="the faithful tasks' Newton line search: stop once converged (while, the "
                         "default) or MJX's fixed-length scan; the same physics")
     p.add_argument("--out", default=os.environ.get("OUT") or "runs")

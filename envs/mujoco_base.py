@@ -65,7 +65,7 @@ def load_model(xml: str, **options) -> mujoco.MjModel:
     return model
 
 
-LINESEARCH = ("while", "scan")
+LINESEARCH = ("while", "scan")  # the first is the default
 
 
 def _until_done(cond_fun, body_fun, init_val, max_iter):
@@ -147,7 +147,7 @@ class MjxTask:
     reset_needs_forward: bool = True
     discrete = False
 
-    def __init__(self, linesearch: str = "while", **options):
+    def __init__(self, linesearch: str = LINESEARCH[0], **options):
         if linesearch not in LINESEARCH:
             raise ValueError(f"linesearch={linesearch!r}; choose from {', '.join(LINESEARCH)}")
         self.linesearch = linesearch

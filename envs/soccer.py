@@ -74,7 +74,7 @@ from mujoco import mjx
 
 from envs.core import EnvState
 from envs.locomotion import Humanoid, Walker2d
-from envs.mujoco_base import ASSETS, uniform
+from envs.mujoco_base import ASSETS, LINESEARCH, uniform
 
 EXTRA_OBS = 12  # ball pos (3), ball vel (3), goal − ball (3), goal − torso (3)
 
@@ -138,7 +138,7 @@ class _Soccer:
     default_config: SoccerConfig
     torso = "torso"
 
-    def __init__(self, config: SoccerConfig | None = None, linesearch: str = "while", **options):
+    def __init__(self, config: SoccerConfig | None = None, linesearch: str = LINESEARCH[0], **options):
         self.config = cfg = config or self.default_config
         super().__init__(linesearch=linesearch, **options)  # the base task, for its constants and agent sizes
         self.agent_nq, self.agent_nv, self.agent_nbody = self.mj_model.nq, self.mj_model.nv, self.mj_model.nbody
