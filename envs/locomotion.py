@@ -68,7 +68,7 @@ class _Locomotion(MjxTask):
             qvel = self.init_qvel + self.reset_noise_scale * jax.random.normal(kv, (nv,))
         else:
             qvel = self.init_qvel + uniform(kv, (nv,), self.reset_noise_scale)
-        data = self.set_state(qpos, qvel, forward=self.reset_needs_forward)
+        data = self.set_state(qpos, qvel)
         return self.start(key, data, self.observe(data), {k: 0.0 for k in self._info_keys()})
 
     def step(self, state: EnvState, action) -> EnvState:

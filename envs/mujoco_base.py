@@ -168,10 +168,10 @@ class MjxTask:
             raise ValueError(f"{self.xml} has no body {name!r}")
         return body
 
-    def set_state(self, qpos, qvel, forward: bool = True) -> mjx.Data:
-        """Fresh data at (qpos, qvel) with positions and velocities propagated (mj_forward).
+    def set_state(self, qpos, qvel) -> mjx.Data:
+        """A reset's fresh data at (qpos, qvel), propagated by mj_forward if `reset_needs_forward`.
 
-        `forward=False` leaves the derived quantities (xpos, contacts, ...) at zero: enough
+        Without it the derived quantities (xpos, contacts, ...) stay at zero: enough
         where nothing reads them before the next `simulate`, since `mjx.step` begins with
         the same forward pass and no quantity it reads is one that forward writes (a test
         checks that the steps after are bitwise the same). A reset is then a few random
@@ -180,7 +180,7 @@ class MjxTask:
         """
         data = mjx.make_data(self.model)
         data = data.replace(qpos=jnp.asarray(qpos, data.qpos.dtype), qvel=jnp.asarray(qvel, data.qvel.dtype))
-        if not forward:
+        if not self.reset_needs_forward:
             return data
         with _linesearch(self.linesearch):
             return mjx.forward(self.model, data)

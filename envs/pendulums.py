@@ -30,7 +30,7 @@ class InvertedPendulum(MjxTask):
         kq, kv = jax.random.split(key)
         qpos = self.init_qpos + uniform(kq, self.init_qpos.shape, self.reset_noise_scale)
         qvel = self.init_qvel + uniform(kv, self.init_qvel.shape, self.reset_noise_scale)
-        data = self.set_state(qpos, qvel, forward=self.reset_needs_forward)
+        data = self.set_state(qpos, qvel)
         return self.start(key, data, self.observe(data), {"reward_survive": 0.0})
 
     def step(self, state: EnvState, action) -> EnvState:

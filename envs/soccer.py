@@ -137,6 +137,7 @@ class _Soccer:
 
     default_config: SoccerConfig
     torso = "torso"
+    reset_needs_forward = True  # the observation reads the torso's xpos (goal − torso)
 
     def __init__(self, config: SoccerConfig | None = None, linesearch: str = LINESEARCH[0], **options):
         self.config = cfg = config or self.default_config
