@@ -14,9 +14,7 @@ many-core GPU host gains is not measured.
 """
 from __future__ import annotations
 
-import argparse
 import concurrent.futures
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -45,22 +43,12 @@ def one(mode: str, env: str, num_envs: int) -> float:
     return time.perf_counter() - t
 
 
-def main():
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--env", default="brax_ant")
-    p.add_argument("--envs", type=int, default=16)
-    p.add_argument("--tries", type=int, default=2)
-    p.add_argument("--one", choices=("seq", "par"), help=argparse.SUPPRESS)
-    a = p.parse_args()
-    if a.one:
-        print(f"{one(a.one, a.env, a.envs):.1f}")
-        return
-    for i in range(a.tries):
-        for mode in ("seq", "par"):
-            out = subprocess.run([sys.executable, __file__, "--one", mode, "--env", a.env, "--envs", str(a.envs)],
-                                 capture_output=True, text=True, check=True).stdout.split()
-            print(f"try {i + 1} {mode}: {out[-1]} s to the end of a first 2-iteration chunk", flush=True)
+def describe(mode: str, seconds: float) -> str:
+    return f"{mode}: {seconds:.1f} s to the end of a first 2-iteration chunk"
 
 
 if __name__ == "__main__":
-    main()
+    sys.path.insert(0, str(Path(__file__).parent))
+    import fresh_ab
+
+    fresh_ab.main(__file__, __doc__, ("seq", "par"), one, describe)

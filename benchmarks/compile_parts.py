@@ -17,8 +17,6 @@ of run: with the draw 21.1 and 21.6 s, without it 16.4 and 17.0 s (22% less).
 """
 from __future__ import annotations
 
-import argparse
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -68,24 +66,13 @@ def one(mode: str, env: str, num_envs: int) -> float:
     return time.perf_counter() - t
 
 
-def main():
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--env", default="brax_ant")
-    p.add_argument("--envs", type=int, default=16)
-    p.add_argument("--tries", type=int, default=2)
-    p.add_argument("--one", choices=["with", "without"], help=argparse.SUPPRESS)
-    a = p.parse_args()
-    if a.one:
-        print(f"SECONDS {one(a.one, a.env, a.envs):.2f}")
-        return
-    print("StableHLO lines:", sizes(a.env, a.envs), flush=True)
-    for t in range(a.tries):
-        for mode in ("with", "without"):
-            out = subprocess.run([sys.executable, __file__, "--one", mode, "--env", a.env, "--envs", str(a.envs)],
-                                 check=True, capture_output=True, text=True).stdout
-            print(f"try {t + 1} {mode:8s} the start draw: lower + compile run "
-                  f"{float(out.split('SECONDS')[-1]):.1f} s", flush=True)
+def describe(mode: str, seconds: float) -> str:
+    return f"{mode:8s} the start draw: lower + compile run {seconds:.1f} s"
 
 
 if __name__ == "__main__":
-    main()
+    sys.path.insert(0, str(Path(__file__).parent))
+    import fresh_ab
+
+    fresh_ab.main(__file__, __doc__, ("with", "without"), one, describe,
+                  before=lambda env, n: print("StableHLO lines:", sizes(env, n), flush=True))
