@@ -162,7 +162,7 @@ def main():
     compile_cache.enable(a.cache_dir)
     hits = []
     jax.monitoring.register_event_listener(  # counts loads from the cache
-        lambda event, **kw: hits.append(1) if event == "/jax/compilation_cache/cache_hits" else None)
+        lambda event, **_: hits.append(1) if event == "/jax/compilation_cache/cache_hits" else None)
     parts = a.parts.split(",")
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -92,12 +92,6 @@ def mean_ci(values: np.ndarray, level: float = 0.95, axis: int = 0):
     return mean, mean - half, mean + half, n
 
 
-def confidence_interval(values: np.ndarray, level: float = 0.95) -> tuple[float, float]:
-    """(low, high) Student-t interval for the mean of values float [n]; NaNs ignored."""
-    _, low, high, _ = mean_ci(np.ravel(values), level)
-    return float(low), float(high)
-
-
 def final_stats(values: np.ndarray) -> tuple[float, float, float, int]:
     """(mean, ci_low, ci_high, n) of values float [n] with a 95% t-interval; non-finite ignored."""
     mean, low, high, n = mean_ci(np.ravel(values))

@@ -52,7 +52,7 @@ def test_t_interval_by_hand(monkeypatch):
     assert low == pytest.approx(2.5 - 2.054, abs=1e-3)
     assert high == pytest.approx(2.5 + 2.054, abs=1e-3)
     no_scipy(monkeypatch)
-    assert report.confidence_interval([1.0, 2.0, 3.0, 4.0]) == pytest.approx(
+    assert report.final_stats([1.0, 2.0, 3.0, 4.0])[1:3] == pytest.approx(
         (2.5 - 3.182 * 0.645497, 2.5 + 3.182 * 0.645497), abs=1e-3)
 
 
