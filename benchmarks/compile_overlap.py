@@ -19,11 +19,13 @@ import sys
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).parent))  # throughput, fresh_ab: scripts beside this one
+import fresh_ab  # noqa: E402
+
 
 def one(mode: str, env: str, num_envs: int) -> float:
     import jax
 
-    sys.path.insert(0, str(Path(__file__).parent))
     import throughput
     from ppo_jax import make_trainer
 
@@ -48,7 +50,4 @@ def describe(mode: str, seconds: float) -> str:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).parent))
-    import fresh_ab
-
     fresh_ab.main(__file__, __doc__, ("seq", "par"), one, describe)

@@ -21,11 +21,13 @@ import sys
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).parent))  # throughput, fresh_ab: scripts beside this one
+import fresh_ab  # noqa: E402
+
 
 def _trainer(env: str, num_envs: int):
     import jax
 
-    sys.path.insert(0, str(Path(__file__).parent))
     import throughput
     from ppo_jax import make_trainer
 
@@ -71,8 +73,5 @@ def describe(mode: str, seconds: float) -> str:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).parent))
-    import fresh_ab
-
     fresh_ab.main(__file__, __doc__, ("with", "without"), one, describe,
                   before=lambda env, n: print("StableHLO lines:", sizes(env, n), flush=True))

@@ -5,6 +5,9 @@ from a session fixture here instead of building its own.
 """
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import jax
 import pytest
 
@@ -19,6 +22,18 @@ def _session_compile_cache(tmp_path_factory):
     mp.setenv("PPO_JAX_CACHE_DIR", str(tmp_path_factory.mktemp("xla_cache")))
     yield
     mp.undo()
+
+
+@pytest.fixture(scope="session")
+def load_benchmark():
+    """load(name) -> the module benchmarks/<name>.py (benchmarks/ is scripts, not a package)."""
+    def load(name):
+        path = Path(__file__).parent.parent / "benchmarks" / f"{name}.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module
+    return load
 
 
 # 4 envs × 8 steps = 32 samples per iteration, 2 epochs of 2 minibatches of 16, 4 iterations.

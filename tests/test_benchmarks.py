@@ -1,31 +1,21 @@
 """The GPU benchmarks' measuring functions run end to end at a toy size on the CPU (no timing
 is checked: the figures come from running them on a GPU)."""
-import importlib.util
 import math
-from pathlib import Path
 
 import pytest
 
 
-def _load(name):
-    path = Path(__file__).parent.parent / "benchmarks" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.mark.parametrize("wrapped", [False, True])
-def test_env_throughput_row(wrapped):
-    row = _load("env_throughput").throughput("inverted_pendulum", num_envs=4, steps=3, repeats=1, wrapped=wrapped)
+def test_env_throughput_row(wrapped, load_benchmark):
+    row = load_benchmark("env_throughput").throughput("inverted_pendulum", num_envs=4, steps=3, repeats=1, wrapped=wrapped)
     assert row["env"] == "inverted_pendulum" and row["wrapped"] is wrapped and row["num_envs"] == 4
     assert math.isfinite(row["env_steps_per_s"]) and row["env_steps_per_s"] > 0
     assert row["env_steps_per_s"] == pytest.approx(4 * 3 / row["best_run_s"])
     assert min(row["lower_s"], row["compile_s"], row["first_run_s"]) > 0
 
 
-def test_kinematic_chain_row():
-    bench = _load("kinematic_chain")
+def test_kinematic_chain_row(load_benchmark):
+    bench = load_benchmark("kinematic_chain")
     mj_model = bench.mujoco.MjModel.from_xml_string(bench.chain_xml(3))
     assert (mj_model.nbody, mj_model.njnt) == (4, 3)  # the world and a chain of three
     assert list(mj_model.body_parentid) == [0, 0, 1, 2]
@@ -35,24 +25,24 @@ def test_kinematic_chain_row():
     assert row["compile_s"] > 0 and row["call_s"] > 0 and row["hlo_lines"] > 0
 
 
-def test_vmapped_orthogonal_inits_finish(capsys):
+def test_vmapped_orthogonal_inits_finish(capsys, load_benchmark):
     """Eight independent vmapped QRs per program, in a child process: flax's initializer never
     finished on the 2-core CPU under jaxlib 0.10.2 (`benchmarks/lapack_deadlock.py flax`: 0/10
     programs in 45 s, 4 of 4 tries); ppo_jax's must (10/10 in 9 s there)."""
-    assert _load("lapack_deadlock").main(["ppo_jax", "--programs", "2", "--timeout", "150"]) == 0
+    assert load_benchmark("lapack_deadlock").main(["ppo_jax", "--programs", "2", "--timeout", "150"]) == 0
     assert "2/2 programs finished" in capsys.readouterr().out
 
 
-def test_sweep_run_row():
-    row = _load("throughput").sweep_run("cartpole", runs=2, iterations=1)
+def test_sweep_run_row(load_benchmark):
+    row = load_benchmark("throughput").sweep_run("cartpole", runs=2, iterations=1)
     assert row["runs"] == 2 and row["total_envs"] == 128
     assert row["compile_s"] > 0 and math.isfinite(row["env_steps_per_s"]) and row["env_steps_per_s"] > 0
 
 
-def test_determinism_compare_names_what_differs():
+def test_determinism_compare_names_what_differs(load_benchmark):
     """Hand-made metrics tables: equal cells (NaN too) are not differences; a changed cell is
     reported with its largest |diff| and first place; tables of another plan are refused."""
-    compare = _load("determinism").compare
+    compare = load_benchmark("determinism").compare
     base = [{"run": "0", "seed": "0", "variant": "v", "env": "e", "env_steps": "2048",
              "episode_return": "nan", "policy_loss": "0.5", "value_loss": "1.0"},
             {"run": "0", "seed": "0", "variant": "v", "env": "e", "env_steps": "4096",
@@ -67,10 +57,10 @@ def test_determinism_compare_names_what_differs():
         compare(base, base[:1])
 
 
-def test_physics_by_action_rows(tmp_path, capsys):
+def test_physics_by_action_rows(tmp_path, capsys, load_benchmark):
     """Inverted pendulum, zero actions from the start distribution (|angle| <= 0.01): three steps
     cannot tip it past Gymnasium's 0.2 rad, so every env-step is alive; random actions may not be."""
-    bench = _load("physics_by_action")
+    bench = load_benchmark("physics_by_action")
     assert bench.main(["inverted_pendulum", "--envs", "2", "--steps", "3", "--repeats", "1", "--out", str(tmp_path)]) == 0
     import json
     rows = {r["actions"]: r for r in json.loads((tmp_path / "physics_by_action.json").read_text())["rows"]}
@@ -82,7 +72,7 @@ def test_physics_by_action_rows(tmp_path, capsys):
 @pytest.mark.parametrize("argv, message", [(["cartpole"], "only ppo_jax's own MJX tasks"),
                                           (["nosuchtask"], "unknown env 'nosuchtask'"),
                                           (["hopper", "--envs", "0"], "--envs 0: must be at least 1")])
-def test_physics_by_action_bad_input(argv, message, capsys):
+def test_physics_by_action_bad_input(argv, message, capsys, load_benchmark):
     with pytest.raises(SystemExit):
-        _load("physics_by_action").main(argv)
+        load_benchmark("physics_by_action").main(argv)
     assert message in capsys.readouterr().err

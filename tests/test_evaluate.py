@@ -1,8 +1,6 @@
 """experiments.evaluate: a run folder's saved policies played deterministically, checked against
 a plain Python loop over the same episode, and its refusals."""
 import csv
-import importlib.util
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -26,15 +24,21 @@ def _rows(folder):
         return list(csv.DictReader(f))
 
 
-def _restore_run(folder, i):
-    """(trainer, TrainState, HParams) of run i of the tiny pendulum folder, restored by hand."""
+def _restore_runs(folder):
+    """(trainer, TrainState, HParams, seeds) of the tiny pendulum folder's runs, restored by
+    hand: state and hparams stacked over runs [R, ...], seeds in run order."""
     p = sweep.plan_of(["classic", "--preset", "tiny", "--env", "pendulum"])
     (key, index), = p.programs.items()
     trainer = make_trainer(p.configs[("pendulum", key)])
-    hp = stack([p.hparams[j] for j in index])
-    keys = jax.vmap(jax.random.key)(np.array([p.runs[j]["seed"] for j in index], dtype=np.uint32))
+    hp = stack([p.hparams[i] for i in index])
+    seeds = [p.runs[i]["seed"] for i in index]
+    keys = jax.vmap(jax.random.key)(np.array(seeds, dtype=np.uint32))
     state = checkpoint.restore(folder / "state" / "pendulum-0", jax.eval_shape(jax.vmap(trainer.init), keys, hp))
-    return (trainer, *jax.tree.map(lambda x: x[i], (state, hp)))
+    return trainer, state, hp, seeds
+
+
+def _run(tree, i):
+    return jax.tree.map(lambda x: x[i], tree)
 
 
 def test_evaluate_matches_a_python_loop(folder):
@@ -44,7 +48,8 @@ def test_evaluate_matches_a_python_loop(folder):
     assert all(r["length"] == "200" for r in rows)  # Pendulum never terminates: the time limit
 
     # run 1, episode 1, by hand: the whole state restored, the run's slice, a step at a time
-    trainer, state, hp = _restore_run(folder, 1)
+    trainer, state, hp, _ = _restore_runs(folder)
+    state, hp = _run((state, hp), 1)
     task = envs.make("pendulum").env
     step = jax.jit(lambda s: task.step(s, jnp.clip(trainer.policy(state, s.obs, hp)[0], -2.0, 2.0)))
     s = task.reset(jax.random.split(jax.random.key(3), 2)[1])
@@ -69,18 +74,13 @@ def test_evaluate_refuses_what_it_cannot_play(folder, tmp_path, capsys):
     assert "no state/ folder" in capsys.readouterr().err
 
 
-def test_physics_by_action_reads_each_saved_policy(folder):
+def test_physics_by_action_reads_each_saved_policy(folder, load_benchmark):
     """benchmarks/physics_by_action.py --policy: one actor per run, labelled by its seed, each
     giving its own run's greedy action (the by-hand restore above), not the last run's."""
-    spec = importlib.util.spec_from_file_location(
-        "physics_by_action", Path(__file__).parent.parent / "benchmarks" / "physics_by_action.py")
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
-    jobs = list(bench.saved_policies(folder))
-    seeds = [r["seed"] for r in sweep.plan_of(["classic", "--preset", "tiny", "--env", "pendulum"]).runs]
+    jobs = list(load_benchmark("physics_by_action").saved_policies(folder))
+    trainer, state, hp, seeds = _restore_runs(folder)
     assert [(name, label) for name, label, _ in jobs] == [("pendulum", f"policy seed {s}") for s in seeds]
     obs = jnp.array([[0.3, -0.9, 1.5], [-1.0, 0.0, -4.0]])
     for i, (_, _, act) in enumerate(jobs):
-        trainer, state, hp = _restore_run(folder, i)
-        np.testing.assert_array_equal(act(None, obs), evaluate.greedy(trainer)(state, obs, hp))
+        np.testing.assert_array_equal(act(None, obs), evaluate.greedy(trainer)(_run(state, i), obs, _run(hp, i)))
     assert not np.array_equal(jobs[0][2](None, obs), jobs[1][2](None, obs))
