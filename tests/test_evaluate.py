@@ -24,7 +24,8 @@ def _rows(folder):
         return list(csv.DictReader(f))
 
 
-def _restore_runs(folder):
+@pytest.fixture(scope="module")
+def restored(folder):
     """(trainer, TrainState, HParams, seeds) of the tiny pendulum folder's runs, restored by
     hand: state and hparams stacked over runs [R, ...], seeds in run order."""
     p = sweep.plan_of(["classic", "--preset", "tiny", "--env", "pendulum"])
@@ -41,14 +42,14 @@ def _run(tree, i):
     return jax.tree.map(lambda x: x[i], tree)
 
 
-def test_evaluate_matches_a_python_loop(folder):
+def test_evaluate_matches_a_python_loop(folder, restored):
     assert evaluate.main([str(folder), "--episodes", "2", "--seed", "3"]) == 0
     rows = _rows(folder)
     assert [(r["run"], r["episode"]) for r in rows] == [("0", "0"), ("0", "1"), ("1", "0"), ("1", "1")]
     assert all(r["length"] == "200" for r in rows)  # Pendulum never terminates: the time limit
 
     # run 1, episode 1, by hand: the whole state restored, the run's slice, a step at a time
-    trainer, state, hp, _ = _restore_runs(folder)
+    trainer, state, hp, _ = restored
     state, hp = _run((state, hp), 1)
     task = envs.make("pendulum").env
     step = jax.jit(lambda s: task.step(s, jnp.clip(trainer.policy(state, s.obs, hp)[0], -2.0, 2.0)))
@@ -74,11 +75,11 @@ def test_evaluate_refuses_what_it_cannot_play(folder, tmp_path, capsys):
     assert "no state/ folder" in capsys.readouterr().err
 
 
-def test_physics_by_action_reads_each_saved_policy(folder, load_benchmark):
+def test_physics_by_action_reads_each_saved_policy(folder, restored, load_benchmark):
     """benchmarks/physics_by_action.py --policy: one actor per run, labelled by its seed, each
     giving its own run's greedy action (the by-hand restore above), not the last run's."""
     jobs = list(load_benchmark("physics_by_action").saved_policies(folder))
-    trainer, state, hp, seeds = _restore_runs(folder)
+    trainer, state, hp, seeds = restored
     assert [(name, label) for name, label, _ in jobs] == [("pendulum", f"policy seed {s}") for s in seeds]
     obs = jnp.array([[0.3, -0.9, 1.5], [-1.0, 0.0, -4.0]])
     for i, (_, _, act) in enumerate(jobs):
