@@ -38,11 +38,14 @@ SOURCES = ("uniform", "gaussian", "zero")
 
 
 def make_rollout(task, act, n_envs: int, steps: int):
-    """rollout(key) -> share of env-steps alive; actions act(key, obs) [n_envs, nu]."""
-    def rollout(key):
+    """rollout(key, params) -> share of env-steps alive; actions act(params, key, obs) [n_envs, nu].
+
+    params is traced, so every policy of one program (a pytree of the same shapes) runs through
+    one compiled rollout."""
+    def rollout(key, params):
         def step(carry, k):
             s, alive = carry
-            s = jax.vmap(task.step)(s, act(k, s.obs))  # each task clips to its range
+            s = jax.vmap(task.step)(s, act(params, k, s.obs))  # each task clips to its range
             alive = alive * (1 - s.termination)
             return (s, alive), alive.mean()
 
@@ -55,37 +58,39 @@ def make_rollout(task, act, n_envs: int, steps: int):
 
 
 def random_actor(source: str, low, high, n_envs: int):
-    """act(key, obs) -> actions [n_envs, nu] of `source`; low, high: the bounds [nu]."""
+    """act(params, key, obs) -> actions [n_envs, nu] of `source` (params unused); low, high: the
+    bounds [nu]."""
     shape = (n_envs, low.shape[0])
     if source == "uniform":
-        return lambda k, obs: jax.random.uniform(k, shape, minval=low, maxval=high)
+        return lambda _, k, obs: jax.random.uniform(k, shape, minval=low, maxval=high)
     if source == "gaussian":
-        return lambda k, obs: jax.random.normal(k, shape)
-    return lambda k, obs: jnp.zeros(shape)
+        return lambda _, k, obs: jax.random.normal(k, shape)
+    return lambda _, k, obs: jnp.zeros(shape)
 
 
 def saved_policies(folder: Path):
-    """(env name, label, act(k, obs)) for every saved policy of a run folder."""
+    """(env name, act(params, key, obs), [(label, params)]) for each program of a run folder
+    with saved state; params = (one run's train state, its hparams)."""
     from experiments import evaluate
 
     _, p = evaluate.load_folder(folder)
     for env_name, trainer, state, hp, index in evaluate.restore_programs(folder, p):
-        act = evaluate.greedy(trainer)
-        for j, i in enumerate(index):
-            one, h = jax.tree.map(lambda x: x[j], state), jax.tree.map(lambda x: x[j], hp)
-            yield (envs.canonical(env_name), f"policy seed {p.runs[i]['seed']}",
-                   lambda k, obs, one=one, h=h: act(one, obs, h))
+        greedy = evaluate.greedy(trainer)
+        members = [(f"policy seed {p.runs[i]['seed']}", jax.tree.map(lambda x: x[j], (state, hp)))
+                   for j, i in enumerate(index)]
+        yield envs.canonical(env_name), lambda params, k, obs: greedy(params[0], obs, params[1]), members
 
 
-def measure(rollout, key, repeats: int) -> tuple[float, float, float]:
-    """(seconds to compile and run once, best seconds of `repeats` runs, share alive)."""
+def measure(run, repeats: int) -> tuple[float, float, float]:
+    """(seconds of a first run, compile included where it is the program's first, best seconds
+    of `repeats` runs after it, share alive); run() -> the share alive."""
     t = time.perf_counter()
-    alive = float(rollout(key))
+    alive = float(run())
     first = time.perf_counter() - t
     best = float("inf")
     for _ in range(repeats):
         t = time.perf_counter()
-        jax.block_until_ready(rollout(key))
+        jax.block_until_ready(run())
         best = min(best, time.perf_counter() - t)
     return first, best, alive
 
@@ -113,18 +118,20 @@ def main(argv=None) -> int:
     if a.policy is not None and not (a.policy / "state").is_dir():
         ap.error(f"--policy {a.policy}: no state/ folder there (a run written with --save-state)")
 
-    jobs = [(name, s, None) for name in tasks for s in SOURCES]
+    programs = [(name, s, None, [(s, None)]) for name in tasks for s in SOURCES]
     if a.policy is not None:
-        jobs += [job for job in saved_policies(a.policy) if job[0] in tasks]
+        programs += [(name, None, act, members) for name, act, members in saved_policies(a.policy)
+                     if name in tasks]
     rows, key = [], jax.random.key(a.seed)
-    for name, label, act in jobs:
+    for name, source, act, members in programs:
         task, low, high = _physics(name, wrapped=False, options={})
-        rollout = make_rollout(task, act or random_actor(label, low, high, a.envs), a.envs, a.steps)
-        first, best, alive = measure(rollout, key, a.repeats)
-        rows.append({"task": name, "actions": label, "env_steps_per_s": a.envs * a.steps / best,
-                     "seconds": best, "first_seconds": first, "alive": alive})
-        print(f"{name:10s} {label:16s} {a.envs * a.steps / best:10,.0f} env steps/s  "
-              f"(best {best:.2f} s, first {first:.1f} s)  alive {100 * alive:5.1f}%", flush=True)
+        rollout = make_rollout(task, act or random_actor(source, low, high, a.envs), a.envs, a.steps)
+        for label, params in members:
+            first, best, alive = measure(lambda: rollout(key, params), a.repeats)
+            rows.append({"task": name, "actions": label, "env_steps_per_s": a.envs * a.steps / best,
+                         "seconds": best, "first_seconds": first, "alive": alive})
+            print(f"{name:10s} {label:16s} {a.envs * a.steps / best:10,.0f} env steps/s  "
+                  f"(best {best:.2f} s, first {first:.1f} s)  alive {100 * alive:5.1f}%", flush=True)
     a.out.mkdir(parents=True, exist_ok=True)
     device = jax.devices()[0]
     write_atomic(a.out / "physics_by_action.json", json.dumps({

@@ -69,6 +69,25 @@ def test_physics_by_action_rows(tmp_path, capsys, load_benchmark):
     assert all(0 <= r["alive"] <= 1 for r in rows.values())
 
 
+def test_physics_by_action_saved_policies(tmp_path, monkeypatch, load_benchmark):
+    """--policy with the committed Hopper-v5 run (8 seeds, trained on an H200, 2026-12-16): a row
+    per seed, all eight through one rollout program (random sources left out); two steps from
+    the start distribution cannot end an episode (healthy z > 0.7, from 1.25)."""
+    import json
+    from pathlib import Path
+
+    bench = load_benchmark("physics_by_action")
+    make, made = bench.make_rollout, []
+    monkeypatch.setattr(bench, "SOURCES", ())
+    monkeypatch.setattr(bench, "make_rollout", lambda *a: made.append(a) or make(*a))
+    folder = Path(__file__).parents[1] / "benchmarks/results/2026-12-16-gpu-3/classic_hopper"
+    assert bench.main(["hopper", "--envs", "2", "--steps", "2", "--repeats", "1", "--policy", str(folder),
+                       "--out", str(tmp_path)]) == 0
+    rows = json.loads((tmp_path / "physics_by_action.json").read_text())["rows"]
+    assert [r["actions"] for r in rows] == [f"policy seed {i}" for i in range(8)]
+    assert len(made) == 1 and all(r["task"] == "hopper" and r["alive"] == 1.0 for r in rows)
+
+
 @pytest.mark.parametrize("argv, message", [(["cartpole"], "only ppo_jax's own MJX tasks"),
                                           (["nosuchtask"], "unknown env 'nosuchtask'"),
                                           (["hopper", "--envs", "0"], "--envs 0: must be at least 1")])
