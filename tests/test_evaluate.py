@@ -76,12 +76,13 @@ def test_evaluate_refuses_what_it_cannot_play(folder, tmp_path, capsys):
 
 
 def test_physics_by_action_reads_each_saved_policy(folder, restored, load_benchmark):
-    """benchmarks/physics_by_action.py --policy: one actor per run, labelled by its seed, each
-    giving its own run's greedy action (the by-hand restore above), not the last run's."""
-    jobs = list(load_benchmark("physics_by_action").saved_policies(folder))
+    """benchmarks/physics_by_action.py --policy: one program's policies, a member per run
+    labelled by its seed, each member's params giving its own run's greedy action (the by-hand
+    restore above), not the last run's."""
+    (name, act, members), = load_benchmark("physics_by_action").saved_policies(folder)
     trainer, state, hp, seeds = restored
-    assert [(name, label) for name, label, _ in jobs] == [("pendulum", f"policy seed {s}") for s in seeds]
+    assert name == "pendulum" and [label for label, _ in members] == [f"policy seed {s}" for s in seeds]
     obs = jnp.array([[0.3, -0.9, 1.5], [-1.0, 0.0, -4.0]])
-    for i, (_, _, act) in enumerate(jobs):
-        np.testing.assert_array_equal(act(None, obs), evaluate.greedy(trainer)(_run(state, i), obs, _run(hp, i)))
-    assert not np.array_equal(jobs[0][2](None, obs), jobs[1][2](None, obs))
+    for i, (_, params) in enumerate(members):
+        np.testing.assert_array_equal(act(params, None, obs), evaluate.greedy(trainer)(_run(state, i), obs, _run(hp, i)))
+    assert not np.array_equal(act(members[0][1], None, obs), act(members[1][1], None, obs))
