@@ -4,7 +4,6 @@
 # back), then compares the trained policy's ball progress with random and untrained actions.
 source .device/common.sh
 [ -f /tmp/site_compiled ] || { python3 -m compileall -q -j 16 /tmp/site >/dev/null 2>&1; touch /tmp/site_compiled; }
-export PPO_JAX_CACHE_DIR=/tmp/cc
 timeout $(( $(left) - 5 )) python3 -m experiments.soccer_check --env soccer_humanoid --num-envs 2048 \
   --env-steps 50000000 --train-seconds $(( $(left) - 110 )) --out $OUT/soccer_humanoid 2>&1 \
   | grep --line-buffered -v -i -E "$F" > $OUT/soccer_humanoid.log
