@@ -383,6 +383,20 @@ def _extra(report, states, partial=None):
     return extra
 
 
+def library_versions() -> dict[str, str | None]:
+    """Installed versions of the libraries a run's numbers depend on (None: not installed);
+    a run resumed elsewhere records each piece's in `earlier`."""
+    from importlib import metadata
+
+    out = {}
+    for name in ("jax", "jaxlib", "mujoco", "mujoco-mjx", "brax", "gymnax"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
 def lapack_warning(env_names, backend: str, jax_version: str) -> str | None:
     """A warning for MJX tasks on the CPU under jaxlib 0.10.0–0.11.1, else None.
 
@@ -454,14 +468,15 @@ def main(argv=None) -> int:
         "configs": {f"{e} {dict(k)}" if k else e: dataclasses.asdict(c) for (e, k), c in p.configs.items()},
         "hparams": [{k: float(v) for k, v in dataclasses.asdict(h).items()} for h in p.hparams],
         "runs": runs, "timings": timings, "complete": partial is None, "partial": partial,
-        "jax": jax.__version__, "device": str(jax.devices()[0]), "device_kind": jax.devices()[0].device_kind,
+        "jax": jax.__version__, "versions": library_versions(),
+        "device": str(jax.devices()[0]), "device_kind": jax.devices()[0].device_kind,
         "compile_cache": str(cache) if cache else None, "date": datetime.datetime.now().isoformat(timespec="seconds"),
         "wall_s": time.perf_counter() - t_start,  # compiles and training, before the files are written
     }
     if old is not None:  # what each earlier command of this run did
         config["earlier"] = old.get("earlier", []) + [
             {k: old.get(k) for k in ("command", "resume_command", "timings", "partial", "device",
-                                     "device_kind", "date", "wall_s")}]
+                                     "device_kind", "versions", "date", "wall_s")}]
         config["resume_command"] = "python -m experiments.sweep " + shlex.join(argv)
     folder = write_run_folder(out, config, runs, metrics, list(p.sweep.swept),
                               title=title, overwrite=args.overwrite or replacing_resumed,

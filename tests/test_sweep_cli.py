@@ -58,6 +58,7 @@ def test_config_reruns_the_same(tiny_run):
     assert len(cfg["hparams"]) == 6 and cfg["hparams"][4]["outer_decay"] == pytest.approx(0.99)
     # the card and the whole run's clock, for figures reported from the folder alone
     assert cfg["device_kind"] == jax.devices()[0].device_kind
+    assert cfg["versions"]["jax"] == jax.__version__ and cfg["versions"]["mujoco-mjx"]  # an MJX task's numbers depend on it
     assert sum(t["compile_s"] + t["train_s"] for t in cfg["timings"].values()) <= cfg["wall_s"]
     summary = (tiny_run / "summary.md").read_text()
     assert "base PPO (σ=1)" in summary and "final return" in summary
@@ -117,6 +118,7 @@ def test_resume_continues_a_partial_folder_to_the_uninterrupted_numbers(tiny_run
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["complete"] is True and cfg["timings"]["cartpole"]["resumed_at"] == 2
     assert cfg["earlier"][0]["partial"]["iterations"] == 2 and "--resume" in cfg["resume_command"]
+    assert cfg["earlier"][0]["versions"] == cfg["versions"]  # each piece says what it ran under
     assert "PARTIAL" not in (out / "summary.md").read_text().splitlines()[0]
     assert (out / "metrics.csv").read_bytes() == (tiny_run / "metrics.csv").read_bytes()
 
