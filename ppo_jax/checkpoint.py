@@ -2,7 +2,8 @@
 
 A state is stored as a nested dict named by the pytree's own paths (`params/actor/...`,
 `env_state/...`), without its zero-size arrays, which orbax refuses (an MJX model without
-actuator state has `data.act` of shape [..., 0]; every faithful MJX task has one).
+actuator state has `data.act` of shape [..., 0]; every faithful MJX task has one). So a state
+restores whole across MJX versions whose Data differ only in such fields (4.1's `plastic`).
 """
 from __future__ import annotations
 

@@ -37,6 +37,20 @@ def test_zero_size_leaves_round_trip(tmp_path):
     assert int(back["step"][0]) == 7
 
 
+def test_a_zero_size_field_only_one_side_has_does_not_stop_a_whole_restore(tmp_path):
+    """mujoco-mjx 4.1's Data has `plastic` of shape [..., 0], which 3.17's lacks; both store the
+    same non-empty leaves, so a whole state saved under one restores under the other (a run
+    resumed on a machine with the other version), and the empty field comes back shaped."""
+    old = {"data": {"qpos": np.arange(4.0, dtype=np.float32)}}
+    new = {"data": {"qpos": np.zeros(4, np.float32), "plastic": np.zeros((4, 0), np.float32)}}
+    checkpoint.save(tmp_path / "old", old)
+    back = checkpoint.restore(tmp_path / "old", jax.eval_shape(lambda: new))
+    np.testing.assert_array_equal(back["data"]["qpos"], old["data"]["qpos"])
+    assert back["data"]["plastic"].shape == (4, 0)
+    checkpoint.save(tmp_path / "new", {"data": {"qpos": np.ones(4, np.float32), "plastic": np.zeros((4, 0), np.float32)}})
+    np.testing.assert_array_equal(checkpoint.restore(tmp_path / "new", old)["data"]["qpos"], np.ones(4))
+
+
 def test_fields_restore_by_name_from_a_differently_shaped_state(tmp_path):
     """A state saved where the env's library kept other fields (another MJX version, say):
     its params come back by name with fields=("params",); the rest is filled with zeros."""
