@@ -79,7 +79,8 @@ def merge(out: Path, folders: list[Path], *, allow_partial: bool = False, overwr
 
     config = {"sweep": sweep.name, "merged_from": [
         {"folder": str(f), "command": d["config"].get("command"), "date": d["config"].get("date"),
-         "device_kind": d["config"].get("device_kind"), "preset": d["config"].get("preset"),
+         "device_kind": d["config"].get("device_kind"), "versions": d["config"].get("versions"),
+         "preset": d["config"].get("preset"),
          "partial": d["config"].get("partial"), "runs": len(d["config"]["runs"])}
         for f, d in zip(folders, loaded)], "runs": runs,
         "command": "python -m experiments.merge " + " ".join(map(str, [out, *folders]))}

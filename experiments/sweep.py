@@ -468,7 +468,7 @@ def main(argv=None) -> int:
         "configs": {f"{e} {dict(k)}" if k else e: dataclasses.asdict(c) for (e, k), c in p.configs.items()},
         "hparams": [{k: float(v) for k, v in dataclasses.asdict(h).items()} for h in p.hparams],
         "runs": runs, "timings": timings, "complete": partial is None, "partial": partial,
-        "jax": jax.__version__, "versions": library_versions(),
+        "versions": library_versions(),
         "device": str(jax.devices()[0]), "device_kind": jax.devices()[0].device_kind,
         "compile_cache": str(cache) if cache else None, "date": datetime.datetime.now().isoformat(timespec="seconds"),
         "wall_s": time.perf_counter() - t_start,  # compiles and training, before the files are written

@@ -14,7 +14,8 @@ def _folder(path, env, seeds, iters=3, sweep="classic", partial=None, offset=0.0
     metrics["episode_return"] = offset + np.arange(np.prod(shape), dtype=float).reshape(shape)
     metrics["episodes"] = np.full(shape, 20.0)
     config = {"sweep": sweep, "preset": "paper", "runs": runs, "partial": partial,
-              "command": f"python -m experiments.sweep {sweep} --env {env}", "date": "2026-12-16"}
+              "command": f"python -m experiments.sweep {sweep} --env {env}", "date": "2026-12-16",
+              "versions": {"mujoco-mjx": f"3.{len(seeds)}"}}
     return write_run_folder(path, config, runs, metrics, [])
 
 
@@ -31,6 +32,7 @@ def test_merge_concatenates_runs_and_writes_the_sweeps_table(tmp_path):
     assert [line.split(",")[:2] for line in table[1:]] == [["hopper", "2"], ["walker2d", "3"]]
     config = load_run_folder(out)["config"]
     assert [m["folder"] for m in config["merged_from"]] == [str(a), str(b)]
+    assert [m["versions"]["mujoco-mjx"] for m in config["merged_from"]] == ["3.2", "3.3"]  # each folder's own
     assert (out / "fig_classic.png").stat().st_size > 0
 
 
