@@ -36,7 +36,7 @@ import numpy as np
 
 import envs
 from envs.mujoco_base import LINESEARCH
-from experiments.report import write_atomic
+from experiments.report import library_versions, write_atomic
 
 # Pusher, Thrower and Striker come last, so that a run cut off by a time limit still has the other
 # tasks: under XLA's CPU fusion emitters (jaxlib 0.10; `import envs` now selects the loop emitter,
@@ -144,7 +144,7 @@ def main(argv=None):
     rows = []
     result = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
               "device": f"{device.platform} {device.device_kind}", "host": platform.node(),
-              "jax": jax.__version__, "mujoco": mujoco.__version__, "xla_flags": os.environ.get("XLA_FLAGS", ""),
+              "versions": library_versions(), "xla_flags": os.environ.get("XLA_FLAGS", ""),
               "args": vars(args),
               "complete": False, "results": rows}
     out = Path(args.out)

@@ -30,7 +30,7 @@ import mujoco
 import numpy as np
 from mujoco import mjx
 
-from experiments.report import write_atomic
+from experiments.report import library_versions, write_atomic
 
 
 def chain_xml(depth: int) -> str:
@@ -100,8 +100,8 @@ def main(argv=None):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-              "device": f"{device.platform} {device.device_kind}", "jax": jax.__version__,
-              "mujoco": mujoco.__version__, "xla_flags": flags, "args": vars(args), "results": rows}
+              "device": f"{device.platform} {device.device_kind}", "versions": library_versions(),
+              "xla_flags": flags, "args": vars(args), "results": rows}
     write_atomic(out / "kinematic_chain.json", json.dumps(result, indent=2))
     print(f"wrote {out / 'kinematic_chain.json'}")
 

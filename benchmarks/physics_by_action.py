@@ -29,7 +29,7 @@ import jax
 import jax.numpy as jnp
 
 import envs
-from experiments.report import write_atomic
+from experiments.report import library_versions, write_atomic
 
 sys.path.insert(0, str(Path(__file__).parent))
 from env_throughput import _physics  # noqa: E402  (the task alone and its action bounds)
@@ -137,7 +137,7 @@ def main(argv=None) -> int:
     write_atomic(a.out / "physics_by_action.json", json.dumps({
         "argv": sys.argv[1:] if argv is None else argv, "envs": a.envs, "steps": a.steps,
         "repeats": a.repeats, "seed": a.seed, "rows": rows, "device": f"{device.platform} {device.device_kind}",
-        "host": platform.node(), "jax": jax.__version__, "python": platform.python_version(),
+        "host": platform.node(), "versions": library_versions(), "python": platform.python_version(),
         "date": datetime.date.today().isoformat()}, indent=1))
     return 0
 

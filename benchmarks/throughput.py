@@ -34,7 +34,7 @@ import numpy as np
 
 import envs
 from experiments import compile_cache
-from experiments.report import write_atomic
+from experiments.report import library_versions, write_atomic
 from ppo_jax import Config, HParams, make_trainer, stack
 
 _BRAX_NETS = dict(hidden_sizes=(32,) * 4, critic_hidden_sizes=(256,) * 5)  # Brax PPO's defaults
@@ -167,7 +167,7 @@ def main():
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     result = {"device": str(jax.devices()[0]), "device_kind": jax.devices()[0].device_kind,
-              "jax": jax.__version__, "date": datetime.date.today().isoformat(), "args": vars(a)}
+              "versions": library_versions(), "date": datetime.date.today().isoformat(), "args": vars(a)}
     print(f"device {result['device_kind']}  jax {jax.__version__}", flush=True)
     md = [f"# ppo_jax throughput on {result['device_kind']} ({result['date']}, jax {jax.__version__})\n"]
 

@@ -338,6 +338,20 @@ def _write_plots(folder: Path, title, metrics, groups, diverged):
     fig.savefig(folder / "plot_overview.png", dpi=110)
 
 
+def library_versions() -> dict[str, str | None]:
+    """Installed versions of the libraries a run's numbers depend on (None: not installed);
+    a run resumed elsewhere records each piece's in `earlier`."""
+    from importlib import metadata
+
+    out = {}
+    for name in ("jax", "jaxlib", "mujoco", "mujoco-mjx", "brax", "gymnax"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
 def write_atomic(path: Path, text: str) -> None:
     """Write `text` to a temporary file beside `path`, then rename it over `path`: a crash
     leaves either the old file or the new one, never a half-written one."""

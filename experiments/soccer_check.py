@@ -39,7 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from experiments.evaluate import greedy
-from experiments.report import write_atomic
+from experiments.report import library_versions, write_atomic
 from ppo_jax import Config, HParams, make_trainer
 
 ENVS = ("soccer_walker2d", "soccer_humanoid")
@@ -149,7 +149,7 @@ def main(argv=None):
         "hparams": {"norm_obs": 1.0, "scale_reward": 1.0, "anneal_lr": 0.0, "others": "defaults"},
         "env_steps_trained": done_iters * config.batch_size, "train_seconds": round(train_seconds, 1),
         "total_seconds": round(time.perf_counter() - t0, 1), "episodes": args.episodes, "seed": args.seed,
-        "machine": f"{platform.machine()}, {jax.devices()[0].platform}, jax {jax.__version__}",
+        "machine": f"{platform.machine()}, {jax.devices()[0].platform}", "versions": library_versions(),
         "policies": results,
         "trained_minus_random_ball_progress": {"mean": float(paired.mean()),
                                                "sem": float(paired.std(ddof=1) / np.sqrt(len(paired)))},

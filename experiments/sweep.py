@@ -36,7 +36,7 @@ import numpy as np
 
 import envs
 from experiments import compile_cache, sweeps
-from experiments.report import final_values, forward_fill, write_run_folder
+from experiments.report import final_values, forward_fill, library_versions, write_run_folder
 
 
 def _parse(argv):
@@ -381,20 +381,6 @@ def _extra(report, states, partial=None):
                      + ("; `--resume` continues this folder.\n" if partial else ".\n"))
         return text
     return extra
-
-
-def library_versions() -> dict[str, str | None]:
-    """Installed versions of the libraries a run's numbers depend on (None: not installed);
-    a run resumed elsewhere records each piece's in `earlier`."""
-    from importlib import metadata
-
-    out = {}
-    for name in ("jax", "jaxlib", "mujoco", "mujoco-mjx", "brax", "gymnax"):
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = None
-    return out
 
 
 def lapack_warning(env_names, backend: str, jax_version: str) -> str | None:

@@ -63,7 +63,11 @@ def test_physics_by_action_rows(tmp_path, capsys, load_benchmark):
     bench = load_benchmark("physics_by_action")
     assert bench.main(["inverted_pendulum", "--envs", "2", "--steps", "3", "--repeats", "1", "--out", str(tmp_path)]) == 0
     import json
-    rows = {r["actions"]: r for r in json.loads((tmp_path / "physics_by_action.json").read_text())["rows"]}
+
+    import jax
+    saved = json.loads((tmp_path / "physics_by_action.json").read_text())
+    assert saved["versions"]["jax"] == jax.__version__ and saved["versions"]["mujoco-mjx"]  # what the figures ran on
+    rows = {r["actions"]: r for r in saved["rows"]}
     assert set(rows) == {"uniform", "gaussian", "zero"} and rows["zero"]["alive"] == 1.0
     assert all(r["env_steps_per_s"] == pytest.approx(2 * 3 / r["seconds"]) for r in rows.values())
     assert all(0 <= r["alive"] <= 1 for r in rows.values())
