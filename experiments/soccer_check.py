@@ -9,9 +9,12 @@ Trains plain PPO (outer step off) on --env (`soccer_walker2d`, the default, or
 each up to the task's time limit or its termination (fall or goal), and reports per policy
 the mean decrease of the ball-to-goal distance over an episode (d_start − d_end, m; the sum of
 `info["ball_progress"]`), the goal rate, the episode length and return. Training stops at
---env-steps or when --train-seconds (counted from the start, compiles included) have passed,
-whichever comes first; the steps actually trained are reported. Results: result.json and
-result.md in --out (default runs/soccer_check).
+--env-steps or when --train-seconds (counted from the start, compiles included; the evaluation is compiled
+before training) have passed, whichever comes first; the steps actually trained are reported.
+Written to --out (default runs/soccer_check): training.json and policy/ (params and
+observation statistics, `ppo_jax.checkpoint`) when training ends, result.json and result.md
+after the evaluation. `--evaluate-only` evaluates the policy already in --out (a GPU run's,
+say, on the CPU) without training.
 
 Measured (2-core CPU, jax 0.10.2, defaults: 98,304 env steps, 32 envs × 32 steps, seed 0;
 12.5 min in all, 10.3 of them training with compiles): ball brought nearer the goal per
@@ -30,7 +33,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
+import shutil
 import time
 from pathlib import Path
 
@@ -40,7 +45,7 @@ import numpy as np
 
 from experiments.evaluate import greedy
 from experiments.report import library_versions, write_atomic
-from ppo_jax import Config, HParams, make_trainer
+from ppo_jax import Config, HParams, checkpoint, make_trainer
 
 ENVS = ("soccer_walker2d", "soccer_humanoid")
 
@@ -57,6 +62,9 @@ def _parse(argv):
     p.add_argument("--chunk", type=int, default=8, help="iterations per compiled chunk (default 8)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="default runs/soccer_check (runs/soccer_check_humanoid)")
+    p.add_argument("--evaluate-only", action="store_true",
+                   help="no training: evaluate the policy an earlier run wrote to --out (policy/, training.json), "
+                        "with that run's env and sizes")
     return p.parse_args(argv)
 
 
@@ -110,19 +118,19 @@ def _summary(stats) -> dict:
     return out
 
 
-def main(argv=None):
-    args = _parse(argv)
-    t0 = time.perf_counter()
-    config = Config(env=args.env, num_envs=args.num_envs, num_steps=args.num_steps, num_minibatches=4,
-                    num_epochs=10, total_env_steps=args.env_steps, hidden_sizes=(64, 64),
+def _setup(env, num_envs, num_steps, env_steps, seed):
+    config = Config(env=env, num_envs=num_envs, num_steps=num_steps, num_minibatches=4,
+                    num_epochs=10, total_env_steps=env_steps, hidden_sizes=(64, 64),
                     outer_params="none")
     hp = HParams.make(norm_obs=1.0, scale_reward=1.0, anneal_lr=0.0).validate(config)
     trainer = make_trainer(config)
-    key_init, key_eval = jax.random.split(jax.random.key(args.seed))
-    state = jax.jit(trainer.init)(key_init, hp)
-    initial = state
-    run = jax.jit(trainer.run, static_argnums=2)
+    key_init, key_eval = jax.random.split(jax.random.key(seed))
+    return config, hp, trainer, jax.jit(trainer.init)(key_init, hp), key_eval
 
+
+def _train(args, config, hp, trainer, state, t0, out):
+    """Train to --env-steps or --train-seconds; write the policy and training.json to `out`."""
+    run = jax.jit(trainer.run, static_argnums=2)
     done_iters, log = 0, []
     while done_iters < config.num_iterations and time.perf_counter() - t0 < args.train_seconds:
         n = min(args.chunk, config.num_iterations - done_iters)
@@ -133,9 +141,54 @@ def main(argv=None):
         m.update(env_steps=done_iters * config.batch_size, seconds=round(time.perf_counter() - t0, 1))
         log.append(m)
         print(json.dumps(m), flush=True)
-    train_seconds = time.perf_counter() - t0
+    # the trained policy alone (a whole TrainState holds every env's MJX data), so that a
+    # killed evaluation, or one on another machine, can go on with --evaluate-only
+    tmp = out / f"policy.tmp-{os.getpid()}"
+    checkpoint.save(tmp, {"params": state.params, "obs_stats": state.obs_stats})
+    shutil.rmtree(out / "policy", ignore_errors=True)
+    tmp.rename(out / "policy")
+    training = {
+        "env": args.env, "num_envs": args.num_envs, "num_steps": args.num_steps, "env_steps": args.env_steps,
+        "seed": args.seed, "config": {k: getattr(config, k) for k in ("num_envs", "num_steps", "num_minibatches",
+                                                                      "num_epochs", "hidden_sizes")},
+        "hparams": {"norm_obs": 1.0, "scale_reward": 1.0, "anneal_lr": 0.0, "others": "defaults"},
+        "env_steps_trained": done_iters * config.batch_size,
+        "train_seconds": round(time.perf_counter() - t0, 1), "machine": _machine(),
+        "versions": library_versions(), "training_log": log}
+    write_atomic(out / "training.json", json.dumps(training, indent=2))
+    return state, training
 
-    evaluate = make_evaluate(trainer, hp, args.episodes)
+
+def _machine() -> str:
+    d = jax.devices()[0]
+    return f"{platform.machine()}, {d.platform} {d.device_kind}"
+
+
+def main(argv=None):
+    args = _parse(argv)
+    t0 = time.perf_counter()
+    out = Path(args.out or ("runs/soccer_check" if args.env == ENVS[0] else "runs/soccer_check_humanoid"))
+    if args.evaluate_only:
+        if not (out / "training.json").is_file() or not (out / "policy").is_dir():
+            raise SystemExit(f"--evaluate-only: {out} has no training.json and policy/ "
+                             "(written by a run without --evaluate-only)")
+        training = json.loads((out / "training.json").read_text())
+        args.env = training["env"]
+        setup = (training["env"], training["num_envs"], training["num_steps"], training["env_steps"], training["seed"])
+    else:
+        setup = (args.env, args.num_envs, args.num_steps, args.env_steps, args.seed)
+    config, hp, trainer, initial, key_eval = _setup(*setup)
+
+    # compiled before training, so that --train-seconds leaves only the evaluation's run time
+    evaluate = make_evaluate(trainer, hp, args.episodes).lower(initial, key_eval, jnp.asarray(False)).compile()
+    print(f"evaluation compiled ({time.perf_counter() - t0:.1f} s from the start)", flush=True)
+    if args.evaluate_only:
+        state = initial.replace(**checkpoint.restore(
+            out / "policy", {"params": initial.params, "obs_stats": initial.obs_stats}))
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        state, training = _train(args, config, hp, trainer, initial, t0, out)
+
     raw, results = {}, {}
     for name, st, use_random in (("trained", state, False), ("random", state, True), ("untrained", initial, False)):
         raw[name] = jax.device_get(evaluate(st, key_eval, jnp.asarray(use_random)))
@@ -144,19 +197,16 @@ def main(argv=None):
     paired = np.asarray(raw["trained"]["ball_progress"]) - np.asarray(raw["random"]["ball_progress"])
 
     record = {
-        "env": args.env, "config": {k: getattr(config, k) for k in ("num_envs", "num_steps", "num_minibatches",
-                                                             "num_epochs", "hidden_sizes")},
-        "hparams": {"norm_obs": 1.0, "scale_reward": 1.0, "anneal_lr": 0.0, "others": "defaults"},
-        "env_steps_trained": done_iters * config.batch_size, "train_seconds": round(train_seconds, 1),
-        "total_seconds": round(time.perf_counter() - t0, 1), "episodes": args.episodes, "seed": args.seed,
-        "machine": f"{platform.machine()}, {jax.devices()[0].platform}", "versions": library_versions(),
+        **{k: training[k] for k in ("env", "config", "hparams", "env_steps_trained", "train_seconds", "seed",
+                                    "machine", "versions")},
+        "episodes": args.episodes,
+        "evaluation": {"seconds": round(time.perf_counter() - t0, 1), "machine": _machine(),
+                       "versions": library_versions(), "from_saved_policy": bool(args.evaluate_only)},
         "policies": results,
         "trained_minus_random_ball_progress": {"mean": float(paired.mean()),
                                                "sem": float(paired.std(ddof=1) / np.sqrt(len(paired)))},
-        "training_log": log,
+        "training_log": training["training_log"],
     }
-    out = Path(args.out or ("runs/soccer_check" if args.env == ENVS[0] else "runs/soccer_check_humanoid"))
-    out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "result.json", json.dumps(record, indent=2))
     rows = ["| policy | ball brought nearer the goal (m / episode) | goal rate | fell | length | return |",
             "|---|---|---|---|---|---|"]
@@ -164,9 +214,11 @@ def main(argv=None):
         f = lambda k, d=3: f"{r[k]['mean']:.{d}f} ± {r[k]['sem']:.{d}f}"
         rows.append(f"| {name} | {f('ball_progress')} | {f('scored', 2)} | {f('fell', 2)} | "
                     f"{f('length', 1)} | {f('return', 1)} |")
+    where = record["machine"] + ("" if record["evaluation"]["machine"] == record["machine"]
+                                 else f"; evaluated on {record['evaluation']['machine']}")
     md = [f"# soccer_check: {args.env}", "",
           f"PPO trained {record['env_steps_trained']} env steps in {record['train_seconds']} s "
-          f"(compiles included) on {record['machine']}; {args.episodes} evaluation episodes per "
+          f"(compiles included) on {where}; {args.episodes} evaluation episodes per "
           f"policy, the same starts for each; mean ± standard error.", "", *rows, "",
           f"Trained − random, paired per start: {paired.mean():.3f} ± "
           f"{paired.std(ddof=1) / np.sqrt(len(paired)):.3f} m.", ""]
