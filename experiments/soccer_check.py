@@ -27,7 +27,9 @@ cap at 73,728 steps on a busier machine, the same run gave trained 0.19 ± 0.05 
 steps in 2,376 s): the trained humanoid stays up longer (55.7 ± 1.5 steps against random
 24.8 ± 1.3, untrained 32.7 ± 0.1) but never reaches the ball, which starts 0.6 m ahead: ball
 progress 0.000 for every policy. That budget shows nothing about the humanoid's soccer;
-it needs far more training (a GPU run).
+it needs far more training (a GPU run). On an H200 (2026-12-17, `--num-envs 2048`) 3.1M steps
+trained in 493 s, training episodes 93.5 steps long at the end; its evaluation was cut off
+(benchmarks/results/2026-12-17-gpu/).
 """
 from __future__ import annotations
 
