@@ -45,6 +45,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from experiments import compile_cache
 from experiments.evaluate import greedy
 from experiments.report import library_versions, write_atomic
 from ppo_jax import Config, HParams, checkpoint, make_trainer
@@ -64,6 +65,10 @@ def _parse(argv):
     p.add_argument("--chunk", type=int, default=8, help="iterations per compiled chunk (default 8)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="default runs/soccer_check (runs/soccer_check_humanoid)")
+    p.add_argument("--cache-dir", default=None, metavar="DIR",
+                   help="JAX's persistent compilation cache, as in experiments.sweep: a rerun, or --evaluate-only "
+                        "after training, loads the compiled programs (default $PPO_JAX_CACHE_DIR, else "
+                        "~/.cache/ppo_jax/xla; 'off' turns it off)")
     p.add_argument("--evaluate-only", action="store_true",
                    help="no training: evaluate the policy an earlier run wrote to --out (policy/, training.json), "
                         "with that run's env and sizes")
@@ -150,8 +155,7 @@ def _train(args, config, hp, trainer, state, t0, out):
     shutil.rmtree(out / "policy", ignore_errors=True)
     tmp.rename(out / "policy")
     training = {
-        "env": args.env, "num_envs": args.num_envs, "num_steps": args.num_steps, "env_steps": args.env_steps,
-        "seed": args.seed, "config": {k: getattr(config, k) for k in ("num_envs", "num_steps", "num_minibatches",
+        "env": args.env, "env_steps": args.env_steps, "seed": args.seed, "config": {k: getattr(config, k) for k in ("num_envs", "num_steps", "num_minibatches",
                                                                       "num_epochs", "hidden_sizes")},
         "hparams": {"norm_obs": 1.0, "scale_reward": 1.0, "anneal_lr": 0.0, "others": "defaults"},
         "env_steps_trained": done_iters * config.batch_size,
@@ -169,6 +173,7 @@ def _machine() -> str:
 def main(argv=None):
     args = _parse(argv)
     t0 = time.perf_counter()
+    compile_cache.enable(args.cache_dir)
     out = Path(args.out or ("runs/soccer_check" if args.env == ENVS[0] else "runs/soccer_check_humanoid"))
     if args.evaluate_only:
         if not (out / "training.json").is_file() or not (out / "policy").is_dir():
@@ -176,7 +181,8 @@ def main(argv=None):
                              "(written by a run without --evaluate-only)")
         training = json.loads((out / "training.json").read_text())
         args.env = training["env"]
-        setup = (training["env"], training["num_envs"], training["num_steps"], training["env_steps"], training["seed"])
+        sizes = training["config"]
+        setup = (training["env"], sizes["num_envs"], sizes["num_steps"], training["env_steps"], training["seed"])
     else:
         setup = (args.env, args.num_envs, args.num_steps, args.env_steps, args.seed)
     config, hp, trainer, initial, key_eval = _setup(*setup)

@@ -16,13 +16,14 @@ def test_train_then_evaluate_the_saved_policy(tmp_path, capsys):
     first = json.loads((out / "result.json").read_text())
     training = json.loads((out / "training.json").read_text())
     assert first["env"] == "soccer_walker2d" and first["env_steps_trained"] == 16 == training["env_steps_trained"]
+    assert training["config"]["num_envs"] == 4 and "num_envs" not in training  # sizes kept once, in config
     assert len(first["training_log"]) == 1 and (out / "policy").is_dir() and (out / "result.md").is_file()
     assert set(first["policies"]) == {"trained", "random", "untrained"}
     for stats in first["policies"].values():
         assert 1 <= stats["length"]["mean"] <= 500 and np.isfinite(stats["ball_progress"]["mean"])
     assert first["versions"]["mujoco-mjx"] and not first["evaluation"]["from_saved_policy"]
 
-    # a fresh process's view: the env and sizes come from training.json, not from the flags
+    # the env and sizes come from training.json, not from the flags (TINY's are not passed)
     soccer_check.main(["--evaluate-only", "--episodes", "2", "--out", str(out)])
     again = json.loads((out / "result.json").read_text())
     assert again["evaluation"]["from_saved_policy"] and again["training_log"] == first["training_log"]
