@@ -155,8 +155,9 @@ def _train(args, config, hp, trainer, state, t0, out):
     shutil.rmtree(out / "policy", ignore_errors=True)
     tmp.rename(out / "policy")
     training = {
-        "env": args.env, "env_steps": args.env_steps, "seed": args.seed, "config": {k: getattr(config, k) for k in ("num_envs", "num_steps", "num_minibatches",
-                                                                      "num_epochs", "hidden_sizes")},
+        "env": args.env, "env_steps": args.env_steps, "seed": args.seed,
+        "config": {k: getattr(config, k) for k in ("num_envs", "num_steps", "num_minibatches", "num_epochs",
+                                                   "hidden_sizes")},
         "hparams": {"norm_obs": 1.0, "scale_reward": 1.0, "anneal_lr": 0.0, "others": "defaults"},
         "env_steps_trained": done_iters * config.batch_size,
         "train_seconds": round(time.perf_counter() - t0, 1), "machine": _machine(),
