@@ -10,6 +10,8 @@ from experiments import soccer_check
 TINY = ["--num-envs", "4", "--num-steps", "4", "--env-steps", "16", "--episodes", "2", "--chunk", "1"]
 
 
+# at this size no episode ends within a chunk: its log line is NaN, with no numpy warning
+@pytest.mark.filterwarnings("error::RuntimeWarning")
 def test_train_then_evaluate_the_saved_policy(tmp_path, capsys):
     out = tmp_path / "soccer"
     soccer_check.main([*TINY, "--out", str(out)])
