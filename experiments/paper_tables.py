@@ -82,7 +82,9 @@ def _prepare(runs, metrics) -> _Runs:
                  diverged, np.where(diverged, np.nan, final))
 
 
-def _nanmean(x, axis=None):
+def nanmean(x, axis=None):
+    """Mean of the finite entries along `axis`; NaN, without numpy's empty-slice warning, where
+    there are none."""
     x = np.asarray(x, dtype=float)
     ok = np.isfinite(x)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -91,9 +93,9 @@ def _nanmean(x, axis=None):
 
 def _task_mean(values, member, d: _Runs) -> tuple[float, int]:
     """(mean over tasks of the mean over seeds, runs counted) of values [R] where member [R]."""
-    per_task = [_nanmean(values[member & (d.env == e)]) for e in d.envs]
+    per_task = [nanmean(values[member & (d.env == e)]) for e in d.envs]
     used = int((member & np.isfinite(values)).sum())
-    return float(_nanmean(per_task)), used
+    return float(nanmean(per_task)), used
 
 
 def _cell_text(x, n, n_full):
@@ -129,7 +131,7 @@ def _diverged_lines(runs, d: _Runs) -> list[str]:
 def _curve(metrics, name, index):
     """(mean env steps, mean of `name` over the runs index) [I]; NaNs skipped per iteration."""
     steps = np.asarray(metrics["env_steps"], dtype=float)[index]
-    return _nanmean(steps, axis=0), _nanmean(np.asarray(metrics[name], dtype=float)[index], axis=0)
+    return nanmean(steps, axis=0), nanmean(np.asarray(metrics[name], dtype=float)[index], axis=0)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -216,7 +218,7 @@ def _fig1a(path, cells, rows, ks):
     for mode in sorted({m for m, _ in rows}):
         mode_rows = [r for r in rows if r[0] == mode]
         per_d = np.array([[cells[r, k][0] if cells[r, k][1] else np.nan for k in ks] for r in mode_rows])
-        mean = _nanmean(per_d, axis=0)
+        mean = nanmean(per_d, axis=0)
         name = MODES.get(mode, f"kl_mode={mode}")
         if mode == 0:
             ax.plot(ks, mean, "o-", color="k", label=name)
@@ -313,7 +315,7 @@ def early_stop(folder: Path, runs: list[dict], metrics: dict[str, np.ndarray]) -
     steps = np.asarray(metrics["env_steps"], dtype=float)
     early = steps <= EPOCHS_CUTOFF
     early[:, 0] |= ~early.any(axis=1)
-    per_run = _nanmean(np.where(early, np.asarray(metrics["epochs_applied"], dtype=float), np.nan), axis=1)
+    per_run = nanmean(np.where(early, np.asarray(metrics["epochs_applied"], dtype=float), np.nan), axis=1)
     per_run = np.where(d.diverged, np.nan, per_run)
     es_rows = [r for r in rows if r[0] != 0]
     short = int((steps[:, -1] <= EPOCHS_CUTOFF).sum())
@@ -385,15 +387,15 @@ def kl_penalty(folder: Path, runs: list[dict], metrics: dict[str, np.ndarray]) -
     notes = []
     for e in d.envs:
         here = d.env == e
-        random_e = float(_nanmean(first[here]))
-        means = {v: float(_nanmean(d.final[here & (d.label == v)])) for v in variants}
+        random_e = float(nanmean(first[here]))
+        means = {v: float(nanmean(d.final[here & (d.label == v)])) for v in variants}
         ranked = [v for v in variants if np.isfinite(means[v])]
         best = max(ranked, key=means.get) if ranked else None
         best_e = means[best] if best else np.nan
         if best and best_e > random_e:
             score[here] = (d.final[here] - random_e) / (best_e - random_e)
         for v in variants:
-            per_task[v, e] = float(_nanmean(score[here & (d.label == v)]))
+            per_task[v, e] = float(nanmean(score[here & (d.label == v)]))
         used = first_iter[here & (first_iter >= 0)]
         if used.size:
             span = (f"iteration {used.min()}" if used.min() == used.max()
@@ -405,7 +407,7 @@ def kl_penalty(folder: Path, runs: list[dict], metrics: dict[str, np.ndarray]) -
         notes.append(f"- {e}: random-policy score {_fmt(random_e)} (first finished episodes, "
                      f"{at}); best: {best or '—'}, {_fmt(best_e)}{warn}")
 
-    overall = {v: float(_nanmean([per_task[v, e] for e in d.envs])) for v in variants}
+    overall = {v: float(nanmean([per_task[v, e] for e in d.envs])) for v in variants}
     counts = {v: int(((d.label == v) & np.isfinite(score)).sum()) for v in variants}
     n_full = max(counts.values(), default=0)
     task_cols = d.envs if len(d.envs) > 1 else []
@@ -421,7 +423,7 @@ def kl_penalty(folder: Path, runs: list[dict], metrics: dict[str, np.ndarray]) -
                ["variant", "mean_normalized_score", *(f"score_{e}" for e in d.envs),
                 *(f"final_return_{e}" for e in d.envs), "n_runs", "ppo_paper_table1"],
                [[v, _num(overall[v]), *(_num(per_task[v, e]) for e in d.envs),
-                 *(_num((_nanmean(d.final[(d.env == e) & (d.label == v)]))) for e in d.envs),
+                 *(_num((nanmean(d.final[(d.env == e) & (d.label == v)]))) for e in d.envs),
                  str(counts[v]), _num(PPO_TABLE1.get(v))] for v in variants])
     _fig_normalized(folder / "fig_normalized_score.png", variants, overall, score, d)
 

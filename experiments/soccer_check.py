@@ -47,6 +47,7 @@ import numpy as np
 
 from experiments import compile_cache
 from experiments.evaluate import greedy
+from experiments.paper_tables import nanmean
 from experiments.report import library_versions, write_atomic
 from ppo_jax import Config, HParams, checkpoint, make_trainer
 
@@ -143,7 +144,8 @@ def _train(args, config, hp, trainer, state, t0, out):
         n = min(args.chunk, config.num_iterations - done_iters)
         state, metrics = run(state, hp, n)
         done_iters += n
-        m = {k: _finite_mean(v) for k, v in metrics.items() if k in ("episode_return", "episode_length", "mean_reward")}
+        # NaN, not a numpy warning, for a chunk that finished no episode
+        m = {k: float(nanmean(v)) for k, v in metrics.items() if k in ("episode_return", "episode_length", "mean_reward")}
         m.update(env_steps=done_iters * config.batch_size, seconds=round(time.perf_counter() - t0, 1))
         log.append(m)
         print(json.dumps(m), flush=True)
@@ -163,14 +165,6 @@ def _train(args, config, hp, trainer, state, t0, out):
         "versions": library_versions(), "training_log": log}
     write_atomic(out / "training.json", json.dumps(training, indent=2))
     return state, training
-
-
-def _finite_mean(v) -> float:
-    """Mean of the finite entries; NaN, without numpy's empty-slice warning, when a chunk
-    finished no episode (its episode metrics are all NaN)."""
-    v = np.asarray(v, np.float64)
-    v = v[np.isfinite(v)]
-    return float(v.mean()) if v.size else float("nan")
 
 
 def _machine() -> str:
