@@ -1,7 +1,9 @@
 """An A/B of compile-time variants, each try in a fresh Python process (no compile cache shared).
 
-Shared by `compile_parts.py` and `compile_overlap.py`: both take --env, --envs and --tries,
-and rerun themselves with a hidden `--one MODE`, which prints `SECONDS <float>` last.
+Shared by `compile_parts.py`, `compile_overlap.py` and `compile_flags.py`: each takes --env,
+--envs and --tries, and reruns itself with a hidden `--one MODE`, which prints
+`SECONDS <float>` last; lines the child prints that begin with `NOTE ` are passed on after
+its try's line.
 """
 from __future__ import annotations
 
@@ -30,3 +32,6 @@ def main(script: str, doc: str, modes: Sequence[str], one: Callable[[str, str, i
             out = subprocess.run([sys.executable, script, "--one", mode, "--env", a.env, "--envs", str(a.envs)],
                                  check=True, capture_output=True, text=True).stdout
             print(f"try {t + 1} {describe(mode, float(out.split('SECONDS')[-1]))}", flush=True)
+            for line in out.splitlines():
+                if line.startswith("NOTE "):
+                    print("  " + line[5:], flush=True)

@@ -1,0 +1,60 @@
+"""What XLA's GPU autotuning and command buffers cost in the Ant training program's compile.
+
+    python benchmarks/compile_flags.py [--env brax_ant] [--envs 16] [--tries 2]    # on a GPU: --envs 4096 --tries 1
+
+Each try is a fresh Python process (no compile cache shared), alternating the modes below,
+each its own XLA_FLAGS (appended to any already set) on Brax's Ant config from
+`throughput.py` with --envs envs (4 iterations; 32 minibatches, 4 epochs):
+  default    no flag
+  autotune0  --xla_gpu_autotune_level=0 (no GEMM/fusion autotuning: XLA's heuristic choices)
+  cb         --xla_gpu_enable_command_buffer=...,CONDITIONAL,WHILE (CUDA graphs for the loops too)
+It prints, per try, the seconds from the start to a compiled `run` (init compiled and run,
+then `run` lowered and compiled: what throughput.py reports as compile_s), and then the
+steady-state env steps/s of a 2-iteration chunk (its second call), so that a flag that
+compiles faster but trains slower shows it. The flags are GPU flags; on a CPU they are
+accepted and do nothing.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))  # throughput, fresh_ab: scripts beside this one
+import fresh_ab  # noqa: E402
+
+CB = "FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,CONDITIONAL,WHILE"
+MODES = {"default": "", "autotune0": "--xla_gpu_autotune_level=0",
+         "cb": f"--xla_gpu_enable_command_buffer={CB}"}
+
+
+def one(mode: str, env: str, num_envs: int) -> float:
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {MODES[mode]}".strip()  # before jax starts
+    import jax
+
+    import throughput
+    from ppo_jax import make_trainer
+
+    cfg, hp = throughput.small_brax_ant(env, num_envs)
+    trainer = make_trainer(cfg)
+    t = time.perf_counter()
+    state = jax.jit(trainer.init)(jax.random.key(0), hp)
+    run = jax.jit(trainer.run, static_argnums=2, donate_argnums=0).lower(state, hp, 2).compile()
+    seconds = time.perf_counter() - t
+    state, m = run(state, hp)
+    jax.block_until_ready(m)
+    t = time.perf_counter()
+    state, m = run(state, hp)
+    jax.block_until_ready(m)
+    print(f"NOTE {mode}: {2 * cfg.batch_size / (time.perf_counter() - t):,.0f} env steps/s in a 2-iteration chunk "
+          f"({jax.devices()[0].device_kind})")
+    return seconds
+
+
+def describe(mode: str, seconds: float) -> str:
+    return f"{mode:9s} start to a compiled run {seconds:.1f} s"
+
+
+if __name__ == "__main__":
+    fresh_ab.main(__file__, __doc__, tuple(MODES), one, describe)
