@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import os
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))  # throughput, fresh_ab: scripts beside this one
@@ -37,17 +36,8 @@ def one(mode: str, env: str, num_envs: int) -> float:
     from ppo_jax import make_trainer
 
     cfg, hp = throughput.small_brax_ant(env, num_envs)
-    trainer = make_trainer(cfg)
-    t = time.perf_counter()
-    state = jax.jit(trainer.init)(jax.random.key(0), hp)
-    run = jax.jit(trainer.run, static_argnums=2, donate_argnums=0).lower(state, hp, 2).compile()
-    seconds = time.perf_counter() - t
-    state, m = run(state, hp)
-    jax.block_until_ready(m)
-    t = time.perf_counter()
-    state, m = run(state, hp)
-    jax.block_until_ready(m)
-    print(f"NOTE {mode}: {2 * cfg.batch_size / (time.perf_counter() - t):,.0f} env steps/s in a 2-iteration chunk "
+    _, seconds, _, second_s = throughput.two_chunks(make_trainer(cfg), jax.random.key(0), hp, 2, vmapped=False)
+    print(f"NOTE {mode}: {2 * cfg.batch_size / second_s:,.0f} env steps/s in a 2-iteration chunk "
           f"({jax.devices()[0].device_kind})")
     return seconds
 

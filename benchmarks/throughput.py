@@ -88,7 +88,7 @@ def raw_physics(name: str, num_envs: int, steps: int = 100, wrapped: bool = Fals
             "env_steps_per_s": num_envs * steps / best}
 
 
-def _two_chunks(trainer, keys, hp, chunk: int, vmapped: bool):
+def two_chunks(trainer, keys, hp, chunk: int, vmapped: bool):
     """Init, compile `run` for `chunk` iterations, then run it twice (state carried over).
 
     Returns (metrics of the second chunk, compile_s, wall_s from init to the end, second_s):
@@ -119,7 +119,7 @@ def train_run(name: str, total_steps: int) -> dict:
     t = time.perf_counter()
     trainer = make_trainer(cfg)  # builds the env: its set-up is not in wall_s (nor in Brax's anchor)
     setup_s = time.perf_counter() - t
-    m, compile_s, wall_s, second_s = _two_chunks(trainer, jax.random.key(0), HParams.make(**hp_kw),
+    m, compile_s, wall_s, second_s = two_chunks(trainer, jax.random.key(0), HParams.make(**hp_kw),
                                                  iters // 2, vmapped=False)
     ret = np.asarray(m["episode_return"])
     return {"env": name, "total_env_steps": cfg.total_env_steps, "iterations": iters,
@@ -133,7 +133,7 @@ def sweep_run(name: str, runs: int, iterations: int = 10) -> dict:
     cfg = Config(env=name, num_envs=64, num_steps=32, num_minibatches=32, num_epochs=10,
                  total_env_steps=2 * iterations * 2048)
     keys = jax.random.split(jax.random.key(0), runs)
-    _, compile_s, _, second_s = _two_chunks(make_trainer(cfg), keys, stack([HParams.make()] * runs),
+    _, compile_s, _, second_s = two_chunks(make_trainer(cfg), keys, stack([HParams.make()] * runs),
                                             iterations, vmapped=True)
     return {"env": name, "runs": runs, "total_envs": runs * 64, "compile_s": compile_s,
             "env_steps_per_s": runs * iterations * cfg.batch_size / second_s}
