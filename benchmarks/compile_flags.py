@@ -1,6 +1,7 @@
 """What XLA's GPU autotuning and command buffers cost in the Ant training program's compile.
 
-    python benchmarks/compile_flags.py [--env brax_ant] [--envs 16] [--tries 2]    # on a GPU: --envs 4096 --tries 1
+    python benchmarks/compile_flags.py [--env brax_ant] [--envs 16] [--tries 2]
+    python benchmarks/compile_flags.py --envs 4096 --tries 1      # on a GPU: Brax's 4096 envs
 
 Each try is a fresh Python process (no compile cache shared), alternating the modes below,
 each its own XLA_FLAGS (appended to any already set) on Brax's Ant config from
@@ -11,8 +12,8 @@ each its own XLA_FLAGS (appended to any already set) on Brax's Ant config from
 It prints, per try, the seconds from the start to a compiled `run` (init compiled and run,
 then `run` lowered and compiled: what throughput.py reports as compile_s), and then the
 steady-state env steps/s of a 2-iteration chunk (its second call), so that a flag that
-compiles faster but trains slower shows it. The flags are GPU flags; on a CPU they are
-accepted and do nothing.
+compiles faster but trains slower shows it. The flags are GPU flags: jaxlib 0.10.2 on a CPU
+accepts them (checked on pendulum, 4 envs, 2026-12-17), but what they measure is the GPU's.
 """
 from __future__ import annotations
 
