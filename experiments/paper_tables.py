@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from experiments.report import _colors, _figure, _fmt, divergence, final_stats, forward_fill, t_critical
+from experiments.report import _colors, _figure, _fmt, divergence, final_stats, forward_fill, nanmean, t_critical
 from experiments.sweeps import MODES
 
 LAST_EPISODES = 50
@@ -80,15 +80,6 @@ def _prepare(runs, metrics) -> _Runs:
     final = last_episodes_return(metrics["episode_return"], metrics["episodes"])
     return _Runs(list(dict.fromkeys(env.tolist())), env, np.array([str(r["variant"]) for r in runs]),
                  diverged, np.where(diverged, np.nan, final))
-
-
-def nanmean(x, axis=None):
-    """Mean of the finite entries along `axis`; NaN, without numpy's empty-slice warning, where
-    there are none."""
-    x = np.asarray(x, dtype=float)
-    ok = np.isfinite(x)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(ok.any(axis=axis), np.where(ok, x, 0.0).sum(axis=axis) / ok.sum(axis=axis), np.nan)
 
 
 def _task_mean(values, member, d: _Runs) -> tuple[float, int]:

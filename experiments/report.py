@@ -75,6 +75,15 @@ def t_critical(df, level: float = 0.95):
     return float(out) if out.ndim == 0 else out
 
 
+def nanmean(x, axis=None):
+    """Mean of the finite entries along `axis`; NaN, without numpy's empty-slice warning, where
+    there are none."""
+    x = np.asarray(x, dtype=float)
+    ok = np.isfinite(x)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(ok.any(axis=axis), np.where(ok, x, 0.0).sum(axis=axis) / ok.sum(axis=axis), np.nan)
+
+
 def mean_ci(values: np.ndarray, level: float = 0.95, axis: int = 0):
     """Mean, CI low, CI high (Student-t) and n along `axis`, ignoring non-finite entries.
 
@@ -83,9 +92,8 @@ def mean_ci(values: np.ndarray, level: float = 0.95, axis: int = 0):
     x = np.asarray(values, dtype=float)
     ok = np.isfinite(x)
     n = ok.sum(axis=axis)
-    total = np.where(ok, x, 0.0).sum(axis=axis)
+    mean = nanmean(x, axis)
     with np.errstate(invalid="ignore", divide="ignore"):
-        mean = np.where(n > 0, total / np.maximum(n, 1), np.nan)
         dev = np.where(ok, x - np.expand_dims(mean, axis), 0.0)
         sd = np.sqrt((dev**2).sum(axis=axis) / np.maximum(n - 1, 1))
         half = np.where(n >= 2, t_critical(n - 1, level) * sd / np.sqrt(np.maximum(n, 1)), np.nan)

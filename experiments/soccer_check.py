@@ -47,8 +47,7 @@ import numpy as np
 
 from experiments import compile_cache
 from experiments.evaluate import greedy
-from experiments.paper_tables import nanmean
-from experiments.report import library_versions, write_atomic
+from experiments.report import library_versions, nanmean, write_atomic
 from ppo_jax import Config, HParams, checkpoint, make_trainer
 
 ENVS = ("soccer_walker2d", "soccer_humanoid")
