@@ -41,6 +41,7 @@ def sizes(env: str, num_envs: int) -> dict:
     import jax.numpy as jnp
 
     import envs
+    import envs.brax_mjx
 
     lines = lambda lowered: len(lowered.as_text().splitlines())
     trainer, hp, state = _trainer(env, num_envs)
@@ -52,16 +53,22 @@ def sizes(env: str, num_envs: int) -> dict:
             "reset": lines(jax.jit(task.reset).lower(jax.random.key(0))),
             "refresh": lines(jax.jit(wrapped.refresh).lower(s)),
             "init": lines(jax.jit(trainer.init).lower(jax.random.key(0), hp)),
-            "run": lines(jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2))}
+            "run": lines(jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2)),
+            **({"reset by Brax's forward": lines(jax.jit(
+                envs.brax_mjx.BraxEnv(task.name, full_reset=True).reset).lower(jax.random.key(0)))}
+               if getattr(task, "kinematic_reset", False) else {})}
 
 
 def one(mode: str, env: str, num_envs: int) -> float:
     import jax
 
+    import envs.brax_mjx
     import envs.wrappers
 
     if mode == "without":
         envs.wrappers.EpisodeWrapper.refresh = lambda self, state: state
+    if mode == "forward":
+        envs.brax_mjx.KINEMATIC_RESET = ()
     trainer, hp, state = _trainer(env, num_envs)
     t = time.perf_counter()
     jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2).compile()
@@ -69,9 +76,11 @@ def one(mode: str, env: str, num_envs: int) -> float:
 
 
 def describe(mode: str, seconds: float) -> str:
-    return f"{mode:8s} the start draw: lower + compile run {seconds:.1f} s"
+    what = {"with": "the start draw as it is", "forward": "the draw by Brax's full mjx.forward",
+            "without": "no start draw"}[mode]
+    return f"{mode:8s} {what}: lower + compile run {seconds:.1f} s"
 
 
 if __name__ == "__main__":
-    fresh_ab.main(__file__, __doc__, ("with", "without"), one, describe,
+    fresh_ab.main(__file__, __doc__, ("with", "forward", "without"), one, describe,
                   before=lambda env, n: print("StableHLO lines:", sizes(env, n), flush=True))

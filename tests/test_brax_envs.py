@@ -2,8 +2,10 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import envs
+from envs.brax_mjx import KINEMATIC_RESET, BraxEnv
 
 
 def test_brax_hopper_adapter():
@@ -21,3 +23,39 @@ def test_brax_hopper_adapter():
     assert state.obs.shape == (2, env.observation_size) and state.obs.dtype == jnp.float32
     assert state.reward.dtype == jnp.float32 and state.termination.dtype == jnp.float32
     assert np.all(np.isfinite(np.asarray(state.obs))) and not np.any(np.asarray(state.truncation))
+
+
+@pytest.mark.parametrize("name", KINEMATIC_RESET)
+def test_kinematic_reset_gives_brax_trajectory(name):
+    """The kinematics-only reset (no collision or solver) starts the same trajectory, bit for bit,
+    as Brax's reset by a full `mjx.forward`: the same observations and body poses at reset, then
+    the same observations, rewards and terminations over 12 random-action steps. The body
+    velocities at reset (`xd`, which these tasks do not read) agree to float32 rounding: the two
+    programs compile the same products differently (Walker2d: 4.7e-10 apart on 1e-3)."""
+
+    def rollout(env, keys, actions):
+        def one(key, acts):
+            s = env.reset(key)
+            ps = s.inner.pipeline_state
+
+            def body(s, a):
+                s = env.step(s, a)
+                return s, (s.obs, s.reward, s.termination)
+
+            trajectory = jax.lax.scan(body, s, acts)[1]
+            return (s.obs, ps.x.pos, ps.x.rot), (ps.xd.vel, ps.xd.ang), trajectory, ps.qacc
+        return jax.jit(jax.vmap(one))(keys, actions)
+
+    kinematic, full = BraxEnv(name), BraxEnv(name, full_reset=True)
+    assert kinematic.kinematic_reset and not full.kinematic_reset
+    keys = jax.random.split(jax.random.key(1), 2)
+    actions = jax.random.uniform(jax.random.key(2), (2, 12, kinematic.action_size), minval=-1, maxval=1)
+    start_k, xd_k, trajectory_k, qacc_kinematic = rollout(kinematic, keys, actions)
+    start_f, xd_f, trajectory_f, qacc_full = rollout(full, keys, actions)
+    for x, y in zip(jax.tree.leaves((start_k, trajectory_k)), jax.tree.leaves((start_f, trajectory_f)),
+                    strict=True):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    for x, y in zip(xd_k, xd_f, strict=True):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=2e-6, atol=1e-9)
+    # The two resets did differ: only Brax's ran the dynamics (qacc, under gravity, is not 0).
+    assert np.all(np.asarray(qacc_kinematic) == 0) and np.any(np.asarray(qacc_full) != 0)
