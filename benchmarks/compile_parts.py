@@ -4,16 +4,19 @@
 
 Prints the size (lines of StableHLO text) of the task's step, of its reset, of
 `EpisodeWrapper.refresh` (the once-per-rollout draw of each env's next start: one task
-reset), and of `init` and `run` at Brax's Ant config from `throughput.py` (--envs envs,
-4 minibatches). Then times, each in a fresh Python process and alternating, lowering and
-compiling `run` as it is (`with`) and with `refresh` replaced by the identity (`without`:
-every episode would restart from the start drawn at init, as Brax's AutoResetWrapper does;
-not a mode of the library, only a measure of what the draw costs to compile).
+reset), of `init` and `run` at Brax's Ant config from `throughput.py` (--envs envs,
+4 minibatches), and for the `brax_*` tasks that reset by kinematics only, of Brax's own reset.
+Then times, each in a fresh Python process and alternating, lowering and compiling `run` as
+it is (`with`), with the draw by Brax's full `mjx.forward` (`forward`, the library before
+f422ed0; the same as `with` for other tasks), and with `refresh` replaced by the identity
+(`without`: every episode would restart from the start drawn at init, as Brax's
+AutoResetWrapper does; not a mode of the library, only a measure of what the draw costs).
 
-2-core CPU, jax 0.10.2, 2026-12-15, defaults, code at de3a64a (5 min in all):
-step 7,325 lines, reset 7,300, refresh 7,405, init 16,450 (the networks and the wrapper's reset,
-which draws the first state and the next start: two task resets), run 20,410. Lower + compile
-of run: with the draw 21.1 and 21.6 s, without it 16.4 and 17.0 s (22% less).
+2-core CPU, jax 0.10.2, 2026-12-17, defaults, code at f422ed0 (4 min in all):
+step 7,266 lines, reset 4,015 (Brax's 7,242), refresh 4,120, init 10,057, run 16,984.
+Lower + compile of run: with the draw 17.9 and 19.1 s, by Brax's forward 20.6 and 21.8 s,
+without it 14.8 and 15.5 s. (On 2026-12-15, de3a64a, before the kinematic reset: with the
+draw 21.1 and 21.6 s, without 16.4 and 17.0 s.)
 """
 from __future__ import annotations
 
