@@ -13,10 +13,10 @@ from envs.core import EnvState, new_state
 # Tasks whose reset and first reward read only q, qd and the bodies' poses and velocities
 # (Brax's `x` and `xd`; Ant only without its contact-force option, which Brax's MJX Ant does
 # not implement). Their reset runs MJX's kinematics and velocity stage instead of Brax's
-# `mjx.forward`: collision and the constraint solver are what the training program's
-# once-per-rollout start draw spends most of its compile on, and the next `mjx.step` runs a
-# whole forward pass of its own from q and qd (the solver's warm start, `qacc_warmstart`,
-# is zero after either), so the trajectory is the same (tests/test_brax_envs.py).
+# `mjx.forward`, which the training program compiles once more in its once-per-rollout start
+# draw (Ant's reset: 4,015 StableHLO lines against 7,242; benchmarks/compile_parts.py). The
+# next `mjx.step` runs a whole forward pass of its own from q and qd (the solver's warm start,
+# `qacc_warmstart`, is zero after either), so the trajectory is the same (tests/test_brax_envs.py).
 KINEMATIC_RESET = ("ant", "halfcheetah", "hopper", "inverted_pendulum", "walker2d")
 
 
