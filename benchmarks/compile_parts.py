@@ -52,14 +52,15 @@ def sizes(env: str, num_envs: int) -> dict:
     task = wrapped.env
     s = jax.eval_shape(wrapped.reset, jax.random.key(0))
     inner = jax.eval_shape(task.reset, jax.random.key(0))
-    return {"step": lines(jax.jit(task.step).lower(inner, jnp.zeros(wrapped.action_size))),
-            "reset": lines(jax.jit(task.reset).lower(jax.random.key(0))),
-            "refresh": lines(jax.jit(wrapped.refresh).lower(s)),
-            "init": lines(jax.jit(trainer.init).lower(jax.random.key(0), hp)),
-            "run": lines(jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2)),
-            **({"reset by Brax's forward": lines(jax.jit(
-                envs.brax_mjx.BraxEnv(task.name, full_reset=True).reset).lower(jax.random.key(0)))}
-               if getattr(task, "kinematic_reset", False) else {})}
+    out = {"step": lines(jax.jit(task.step).lower(inner, jnp.zeros(wrapped.action_size))),
+           "reset": lines(jax.jit(task.reset).lower(jax.random.key(0))),
+           "refresh": lines(jax.jit(wrapped.refresh).lower(s)),
+           "init": lines(jax.jit(trainer.init).lower(jax.random.key(0), hp)),
+           "run": lines(jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2))}
+    if getattr(task, "kinematic_reset", False):
+        full = envs.brax_mjx.BraxEnv(task.name, full_reset=True)
+        out["reset by Brax's forward"] = lines(jax.jit(full.reset).lower(jax.random.key(0)))
+    return out
 
 
 def one(mode: str, env: str, num_envs: int) -> float:

@@ -5,6 +5,8 @@ termination and truncation stay apart. Brax's `done` is a termination (the body 
 """
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 
@@ -65,9 +67,7 @@ class BraxEnv:
         self.kinematic_reset = (name in KINEMATIC_RESET and not full_reset
                                 and not getattr(self.env, "_use_contact_forces", False))
         if self.kinematic_reset:
-            sys = self.env.sys
-            self.env.pipeline_init = lambda q, qd, act=None, ctrl=None: kinematic_init(
-                sys, q, qd, act, ctrl)
+            self.env.pipeline_init = functools.partial(kinematic_init, self.env.sys)
         # Brax's `observation_size` runs a reset eagerly, one compiled op at a time: 26 s (Hopper)
         # and 42 s (Humanoid) on a 2-core CPU (not measured on a GPU); the shape alone compiles nothing.
         self.observation_size = int(jax.eval_shape(self.env.reset, jax.random.PRNGKey(0)).obs.shape[-1])
