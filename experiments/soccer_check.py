@@ -12,9 +12,14 @@ the mean decrease of the ball-to-goal distance over an episode (d_start − d_en
 --env-steps or when --train-seconds (counted from the start, compiles included; the evaluation is compiled
 before training) have passed, whichever comes first; the steps actually trained are reported.
 Written to --out (default runs/soccer_check): training.json and policy/ (params and
-observation statistics, `ppo_jax.checkpoint`) when training ends, result.json and result.md
-after the evaluation. `--evaluate-only` evaluates the policy already in --out (a GPU run's,
-say, on the CPU) without training.
+observation statistics, `ppo_jax.checkpoint`) and train_state/ (the TrainState but its env
+states: 0.7 MB for soccer_humanoid at 2048 envs, whose env states take 355 MB) when training
+ends, result.json and result.md after the evaluation. `--evaluate-only` evaluates the policy
+already in --out (a GPU run's, say, on the CPU) without training. `--resume` trains it on from
+train_state/ (env, sizes and seed from training.json; to its --env-steps, or to a larger one
+given) for another --train-seconds, so that short device windows add up; a resumed piece
+starts every env from a fresh reset, so it goes on from the policy, optimizer and normalizer
+state of the run, not from its episodes in progress.
 
 Measured (2-core CPU, jax 0.10.2, defaults: 98,304 env steps, 32 envs × 32 steps, seed 0;
 12.5 min in all, 10.3 of them training with compiles): ball brought nearer the goal per
@@ -56,7 +61,9 @@ ENVS = ("soccer_walker2d", "soccer_humanoid")
 def _parse(argv):
     p = argparse.ArgumentParser(prog="python -m experiments.soccer_check", description=__doc__.split("\n\n")[0])
     p.add_argument("--env", default=ENVS[0], choices=ENVS, help=f"default {ENVS[0]}")
-    p.add_argument("--env-steps", type=int, default=98_304, help="env steps to train (default 96 iterations of 1024)")
+    p.add_argument("--env-steps", type=int, default=None,
+                   help="env steps to train (default 96 iterations of 1024; with --resume, the run's own, "
+                        "or more to train further)")
     p.add_argument("--train-seconds", type=float, default=720.0,
                    help="stop training early after this many seconds from the start (default 720)")
     p.add_argument("--episodes", type=int, default=32, help="evaluation episodes per policy (default 32)")
@@ -72,7 +79,17 @@ def _parse(argv):
     p.add_argument("--evaluate-only", action="store_true",
                    help="no training: evaluate the policy an earlier run wrote to --out (policy/, training.json), "
                         "with that run's env and sizes")
-    return p.parse_args(argv)
+    p.add_argument("--resume", action="store_true",
+                   help="train the run in --out on from its train_state/ for --train-seconds more (its env, "
+                        "sizes and seed from training.json), then evaluate")
+    args = p.parse_args(argv)
+    if args.resume and args.evaluate_only:
+        p.error("--resume and --evaluate-only: choose one")
+    return args
+
+
+# what train_state/ keeps of a TrainState: all but the env states (and their running returns)
+RESUME_FIELDS = ("params", "opt_state", "outer_state", "obs_stats", "return_stats", "beta", "key", "iteration")
 
 
 def make_evaluate(trainer, hp, episodes: int):
@@ -135,33 +152,49 @@ def _setup(env, num_envs, num_steps, env_steps, seed):
     return config, hp, trainer, jax.jit(trainer.init)(key_init, hp), key_eval
 
 
-def _train(args, config, hp, trainer, state, t0, out):
-    """Train to --env-steps or --train-seconds; write the policy and training.json to `out`."""
+def _save(out, name, tree):
+    """checkpoint.save to out/name through a temporary folder, so a crash leaves the old one."""
+    tmp = out / f"{name}.tmp-{os.getpid()}"
+    checkpoint.save(tmp, tree)
+    shutil.rmtree(out / name, ignore_errors=True)
+    tmp.rename(out / name)
+
+
+def _train(args, config, hp, trainer, state, t0, out, before=None):
+    """Train to --env-steps or --train-seconds; write the policy and training.json to `out`.
+
+    before: the training.json of the run being resumed (its log and seconds go on).
+    """
     run = jax.jit(trainer.run, static_argnums=2)
-    done_iters, log = 0, []
+    done_iters = int(state.iteration)
+    log = list(before["training_log"]) if before else []
+    seconds_before = before["train_seconds"] if before else 0.0
     while done_iters < config.num_iterations and time.perf_counter() - t0 < args.train_seconds:
         n = min(args.chunk, config.num_iterations - done_iters)
         state, metrics = run(state, hp, n)
         done_iters += n
         # NaN, not a numpy warning, for a chunk that finished no episode
         m = {k: float(nanmean(v)) for k, v in metrics.items() if k in ("episode_return", "episode_length", "mean_reward")}
-        m.update(env_steps=done_iters * config.batch_size, seconds=round(time.perf_counter() - t0, 1))
+        m.update(env_steps=done_iters * config.batch_size,
+                 seconds=round(seconds_before + time.perf_counter() - t0, 1))
         log.append(m)
         print(json.dumps(m), flush=True)
     # the trained policy alone (a whole TrainState holds every env's MJX data), so that a
-    # killed evaluation, or one on another machine, can go on with --evaluate-only
-    tmp = out / f"policy.tmp-{os.getpid()}"
-    checkpoint.save(tmp, {"params": state.params, "obs_stats": state.obs_stats})
-    shutil.rmtree(out / "policy", ignore_errors=True)
-    tmp.rename(out / "policy")
+    # killed evaluation, or one on another machine, can go on with --evaluate-only; and what
+    # --resume needs to train on
+    _save(out, "policy", {"params": state.params, "obs_stats": state.obs_stats})
+    _save(out, "train_state", {f: getattr(state, f) for f in RESUME_FIELDS})
+    piece = {"env_steps_trained": done_iters * config.batch_size,
+             "train_seconds": round(time.perf_counter() - t0, 1), "machine": _machine()}
     training = {
         "env": args.env, "env_steps": args.env_steps, "seed": args.seed,
         "config": {k: getattr(config, k) for k in ("num_envs", "num_steps", "num_minibatches", "num_epochs",
                                                    "hidden_sizes")},
         "hparams": {"norm_obs": 1.0, "scale_reward": 1.0, "anneal_lr": 0.0, "others": "defaults"},
         "env_steps_trained": done_iters * config.batch_size,
-        "train_seconds": round(time.perf_counter() - t0, 1), "machine": _machine(),
-        "versions": library_versions(), "training_log": log}
+        "train_seconds": round(seconds_before + piece["train_seconds"], 1), "machine": _machine(),
+        "versions": library_versions(), "training_log": log,
+        "pieces": [*(before.get("pieces", []) if before else []), piece]}
     write_atomic(out / "training.json", json.dumps(training, indent=2))
     return state, training
 
@@ -176,15 +209,21 @@ def main(argv=None):
     t0 = time.perf_counter()
     compile_cache.enable(args.cache_dir)
     out = Path(args.out or ("runs/soccer_check" if args.env == ENVS[0] else "runs/soccer_check_humanoid"))
-    if args.evaluate_only:
-        if not (out / "training.json").is_file() or not (out / "policy").is_dir():
-            raise SystemExit(f"--evaluate-only: {out} has no training.json and policy/ "
-                             "(written by a run without --evaluate-only)")
+    if args.evaluate_only or args.resume:
+        flag, needs = ("--resume", "train_state/") if args.resume else ("--evaluate-only", "policy/")
+        if not (out / "training.json").is_file() or not (out / needs.rstrip("/")).is_dir():
+            raise SystemExit(f"{flag}: {out} has no training.json and {needs} "
+                             "(a training run writes both)")
         training = json.loads((out / "training.json").read_text())
-        args.env = training["env"]
-        sizes = training["config"]
-        setup = (training["env"], sizes["num_envs"], sizes["num_steps"], training["env_steps"], training["seed"])
+        if args.resume and args.env_steps is not None and args.env_steps < training["env_steps_trained"]:
+            raise SystemExit(f"--resume --env-steps {args.env_steps}: {out} has trained "
+                             f"{training['env_steps_trained']} already; give more, or leave it out")
+        if not args.resume or args.env_steps is None:
+            args.env_steps = training["env_steps"]
+        args.env, args.seed, sizes = training["env"], training["seed"], training["config"]
+        setup = (args.env, sizes["num_envs"], sizes["num_steps"], args.env_steps, args.seed)
     else:
+        args.env_steps = 98_304 if args.env_steps is None else args.env_steps
         setup = (args.env, args.num_envs, args.num_steps, args.env_steps, args.seed)
     config, hp, trainer, initial, key_eval = _setup(*setup)
 
@@ -194,6 +233,11 @@ def main(argv=None):
     if args.evaluate_only:
         state = initial.replace(**checkpoint.restore(
             out / "policy", {"params": initial.params, "obs_stats": initial.obs_stats}))
+    elif args.resume:
+        like = {f: getattr(initial, f) for f in RESUME_FIELDS}
+        start = initial.replace(**checkpoint.restore(out / "train_state", like))
+        print(f"resumed at {int(start.iteration) * config.batch_size} env steps", flush=True)
+        state, training = _train(args, config, hp, trainer, start, t0, out, before=training)
     else:
         out.mkdir(parents=True, exist_ok=True)
         state, training = _train(args, config, hp, trainer, initial, t0, out)

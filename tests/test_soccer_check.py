@@ -2,7 +2,9 @@
 evaluation of the saved policy (`--evaluate-only`) equal to the one made right after training."""
 import json
 
+import jax
 import numpy as np
+import orbax.checkpoint as ocp
 import pytest
 
 from experiments import soccer_check
@@ -32,7 +34,28 @@ def test_train_then_evaluate_the_saved_policy(tmp_path, capsys):
     assert again["policies"] == first["policies"]  # same policy, same starts, same device
     assert "evaluated on" not in (out / "result.md").read_text()  # same machine: said once
 
+    # --resume trains on from train_state/ to a larger --env-steps: 16 more steps, one more
+    # log line, and the optimizer state carried over (Adam's step count goes on from the first
+    # piece's 1 iteration x 10 epochs x 4 minibatches instead of starting again at 0)
+    soccer_check.main(["--resume", "--env-steps", "32", "--episodes", "2", "--out", str(out)])
+    resumed = json.loads((out / "training.json").read_text())
+    assert resumed["env_steps_trained"] == 32 and resumed["env_steps"] == 32
+    assert resumed["training_log"][0] == training["training_log"][0] and len(resumed["training_log"]) == 2
+    assert [p["env_steps_trained"] for p in resumed["pieces"]] == [16, 32]
+    with ocp.StandardCheckpointer() as ckpt:  # read back by orbax alone, without a target tree
+        kept = ckpt.restore((out / "train_state").absolute())
+    counts = [int(leaf) for path, leaf in jax.tree_util.tree_flatten_with_path(kept["opt_state"])[0]
+              if getattr(path[-1], "key", None) == "count"]
+    assert counts and set(counts) == {80} and int(kept["iteration"]) == 2
+    assert "env_state" not in kept
+    assert json.loads((out / "result.json").read_text())["policies"]["trained"] != first["policies"]["trained"]
 
-def test_evaluate_only_needs_a_trained_folder(tmp_path):
+
+def test_evaluate_only_and_resume_need_a_trained_folder(tmp_path, capsys):
     with pytest.raises(SystemExit, match="training.json and policy/"):
         soccer_check.main(["--evaluate-only", "--out", str(tmp_path)])
+    with pytest.raises(SystemExit, match="training.json and train_state/"):
+        soccer_check.main(["--resume", "--out", str(tmp_path)])
+    with pytest.raises(SystemExit):  # argparse's usage error, before anything is read
+        soccer_check.main(["--resume", "--evaluate-only", "--out", str(tmp_path)])
+    assert "--resume and --evaluate-only: choose one" in capsys.readouterr().err
