@@ -51,11 +51,15 @@ def test_train_then_evaluate_the_saved_policy(tmp_path, capsys):
     assert json.loads((out / "result.json").read_text())["policies"]["trained"] != first["policies"]["trained"]
 
 
-def test_evaluate_only_and_resume_need_a_trained_folder(tmp_path, capsys):
+def test_evaluate_only_and_resume_refuse_bad_input(tmp_path, capsys):
     with pytest.raises(SystemExit, match="training.json and policy/"):
         soccer_check.main(["--evaluate-only", "--out", str(tmp_path)])
     with pytest.raises(SystemExit, match="training.json and train_state/"):
         soccer_check.main(["--resume", "--out", str(tmp_path)])
+    (tmp_path / "train_state").mkdir()  # a trained folder, as far as the check reads it
+    (tmp_path / "training.json").write_text(json.dumps({"env_steps_trained": 32, "env_steps": 32}))
+    with pytest.raises(SystemExit, match="--env-steps 16: .* has trained 32 already"):
+        soccer_check.main(["--resume", "--env-steps", "16", "--out", str(tmp_path)])
     with pytest.raises(SystemExit):  # argparse's usage error, before anything is read
         soccer_check.main(["--resume", "--evaluate-only", "--out", str(tmp_path)])
     assert "--resume and --evaluate-only: choose one" in capsys.readouterr().err
