@@ -88,7 +88,9 @@ def _parse(argv):
     return args
 
 
-# what train_state/ keeps of a TrainState: all but the env states (and their running returns)
+# what policy/ and train_state/ keep of a TrainState: the policy alone (a whole TrainState holds
+# every env's MJX data), and all but the env states (and their running returns)
+POLICY_FIELDS = ("params", "obs_stats")
 RESUME_FIELDS = ("params", "opt_state", "outer_state", "obs_stats", "return_stats", "beta", "key", "iteration")
 
 
@@ -152,12 +154,17 @@ def _setup(env, num_envs, num_steps, env_steps, seed):
     return config, hp, trainer, jax.jit(trainer.init)(key_init, hp), key_eval
 
 
-def _save(out, name, tree):
-    """checkpoint.save to out/name through a temporary folder, so a crash leaves the old one."""
+def _save(out, name, state, fields):
+    """These fields of `state` to folder out/name, through a temporary one (a crash leaves the old)."""
     tmp = out / f"{name}.tmp-{os.getpid()}"
-    checkpoint.save(tmp, tree)
+    checkpoint.save(tmp, {f: getattr(state, f) for f in fields})
     shutil.rmtree(out / name, ignore_errors=True)
     tmp.rename(out / name)
+
+
+def _load(folder, initial, fields):
+    """`initial` with these fields read back from a folder that `_save` wrote."""
+    return initial.replace(**checkpoint.restore(folder, {f: getattr(initial, f) for f in fields}))
 
 
 def _train(args, config, hp, trainer, state, t0, out, before=None):
@@ -179,11 +186,10 @@ def _train(args, config, hp, trainer, state, t0, out, before=None):
                  seconds=round(seconds_before + time.perf_counter() - t0, 1))
         log.append(m)
         print(json.dumps(m), flush=True)
-    # the trained policy alone (a whole TrainState holds every env's MJX data), so that a
-    # killed evaluation, or one on another machine, can go on with --evaluate-only; and what
-    # --resume needs to train on
-    _save(out, "policy", {"params": state.params, "obs_stats": state.obs_stats})
-    _save(out, "train_state", {f: getattr(state, f) for f in RESUME_FIELDS})
+    # so that a killed evaluation, or one on another machine, can go on with --evaluate-only,
+    # and a later window with --resume
+    _save(out, "policy", state, POLICY_FIELDS)
+    _save(out, "train_state", state, RESUME_FIELDS)
     piece = {"env_steps_trained": done_iters * config.batch_size,
              "train_seconds": round(time.perf_counter() - t0, 1), "machine": _machine()}
     training = {
@@ -210,9 +216,9 @@ def main(argv=None):
     compile_cache.enable(args.cache_dir)
     out = Path(args.out or ("runs/soccer_check" if args.env == ENVS[0] else "runs/soccer_check_humanoid"))
     if args.evaluate_only or args.resume:
-        flag, needs = ("--resume", "train_state/") if args.resume else ("--evaluate-only", "policy/")
-        if not (out / "training.json").is_file() or not (out / needs.rstrip("/")).is_dir():
-            raise SystemExit(f"{flag}: {out} has no training.json and {needs} "
+        flag, needs = ("--resume", "train_state") if args.resume else ("--evaluate-only", "policy")
+        if not (out / "training.json").is_file() or not (out / needs).is_dir():
+            raise SystemExit(f"{flag}: {out} has no training.json and {needs}/ "
                              "(a training run writes both)")
         training = json.loads((out / "training.json").read_text())
         if args.resume and args.env_steps is not None and args.env_steps < training["env_steps_trained"]:
@@ -231,11 +237,9 @@ def main(argv=None):
     evaluate = make_evaluate(trainer, hp, args.episodes).lower(initial, key_eval, jnp.asarray(False)).compile()
     print(f"evaluation compiled ({time.perf_counter() - t0:.1f} s from the start)", flush=True)
     if args.evaluate_only:
-        state = initial.replace(**checkpoint.restore(
-            out / "policy", {"params": initial.params, "obs_stats": initial.obs_stats}))
+        state = _load(out / "policy", initial, POLICY_FIELDS)
     elif args.resume:
-        like = {f: getattr(initial, f) for f in RESUME_FIELDS}
-        start = initial.replace(**checkpoint.restore(out / "train_state", like))
+        start = _load(out / "train_state", initial, RESUME_FIELDS)
         print(f"resumed at {int(start.iteration) * config.batch_size} env steps", flush=True)
         state, training = _train(args, config, hp, trainer, start, t0, out, before=training)
     else:
