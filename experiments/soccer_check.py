@@ -13,7 +13,7 @@ the mean decrease of the ball-to-goal distance over an episode (d_start − d_en
 before training) have passed, whichever comes first; the steps actually trained are reported.
 Written to --out (default runs/soccer_check): training.json and policy/ (params and
 observation statistics, `ppo_jax.checkpoint`) and train_state/ (the TrainState but its env
-states: 0.7 MB for soccer_humanoid at 2048 envs, whose env states take 355 MB) when training
+states, which hold every env's MJX data and are nearly all of it at GPU sizes) when training
 ends, result.json and result.md after the evaluation. `--evaluate-only` evaluates the policy
 already in --out (a GPU run's, say, on the CPU) without training. `--resume` trains it on from
 train_state/ (env, sizes and seed from training.json; to its --env-steps, or to a larger one
