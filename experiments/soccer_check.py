@@ -19,7 +19,10 @@ already in --out (a GPU run's, say, on the CPU) without training. `--resume` tra
 train_state/ (env, sizes and seed from training.json; to its --env-steps, or to a larger one
 given) for another --train-seconds, so that short device windows add up; a resumed piece
 starts every env from a fresh reset, so it goes on from the policy, optimizer and normalizer
-state of the run, not from its episodes in progress.
+state of the run, not from its episodes in progress. The three are written one after another
+(policy/, train_state/, training.json), each atomically; a run cut off between the last two is
+found by --resume (train_state/ ahead of training.json), which warns and goes on from
+train_state/, and each resumed piece in training.json's `pieces` says where it started.
 
 Measured (2-core CPU, jax 0.10.2, defaults: 98,304 env steps, 32 envs × 32 steps, seed 0;
 12.5 min in all, 10.3 of them training with compiles): ball brought nearer the goal per
@@ -173,7 +176,7 @@ def _train(args, config, hp, trainer, state, t0, out, before=None):
     before: the training.json of the run being resumed (its log and seconds go on).
     """
     run = jax.jit(trainer.run, static_argnums=2)
-    done_iters = int(state.iteration)
+    done_iters = start_iters = int(state.iteration)
     log = list(before["training_log"]) if before else []
     seconds_before = before["train_seconds"] if before else 0.0
     while done_iters < config.num_iterations and time.perf_counter() - t0 < args.train_seconds:
@@ -191,6 +194,7 @@ def _train(args, config, hp, trainer, state, t0, out, before=None):
     _save(out, "policy", state, POLICY_FIELDS)
     _save(out, "train_state", state, RESUME_FIELDS)
     piece = {"env_steps_trained": done_iters * config.batch_size,
+             **({"resumed_from_env_steps": start_iters * config.batch_size} if before else {}),
              "train_seconds": round(time.perf_counter() - t0, 1), "machine": _machine()}
     training = {
         "env": args.env, "env_steps": args.env_steps, "seed": args.seed,
@@ -240,7 +244,12 @@ def main(argv=None):
         state = _load(out / "policy", initial, POLICY_FIELDS)
     elif args.resume:
         start = _load(out / "train_state", initial, RESUME_FIELDS)
-        print(f"resumed at {int(start.iteration) * config.batch_size} env steps", flush=True)
+        at = int(start.iteration) * config.batch_size
+        print(f"resumed at {at} env steps", flush=True)
+        if at != training["env_steps_trained"]:  # cut off between writing train_state/ and training.json
+            print(f"warning: train_state/ is at {at} env steps, training.json at "
+                  f"{training['env_steps_trained']}: going on from train_state/; the log of the steps "
+                  "between them is lost (the new piece's resumed_from_env_steps says where)", flush=True)
         state, training = _train(args, config, hp, trainer, start, t0, out, before=training)
     else:
         out.mkdir(parents=True, exist_ok=True)

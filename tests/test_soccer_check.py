@@ -49,6 +49,17 @@ def test_train_then_evaluate_the_saved_policy(tmp_path, capsys):
     assert counts and set(counts) == {80} and int(kept["iteration"]) == 2
     assert "env_state" not in kept
     assert json.loads((out / "result.json").read_text())["policies"]["trained"] != first["policies"]["trained"]
+    assert resumed["pieces"][1]["resumed_from_env_steps"] == 16 and "warning" not in capsys.readouterr().out
+
+    # a run cut off after train_state/ but before training.json: the state (at 32) is ahead of
+    # the log (the first piece's, at 16); --resume says so and goes on from the state (here to
+    # its own 32 steps, so nothing more is trained)
+    (out / "training.json").write_text(json.dumps(training))
+    soccer_check.main(["--resume", "--env-steps", "32", "--episodes", "2", "--out", str(out)])
+    assert "train_state/ is at 32 env steps, training.json at 16" in capsys.readouterr().out
+    cut = json.loads((out / "training.json").read_text())
+    assert cut["env_steps_trained"] == 32 and len(cut["training_log"]) == 1
+    assert [(p["env_steps_trained"], p.get("resumed_from_env_steps")) for p in cut["pieces"]] == [(16, None), (32, 32)]
 
 
 def test_evaluate_only_and_resume_refuse_bad_input(tmp_path, capsys):
