@@ -88,6 +88,10 @@ def _parse(argv):
     args = p.parse_args(argv)
     if args.resume and args.evaluate_only:
         p.error("--resume and --evaluate-only: choose one")
+    for flag, value, least in (("--episodes", args.episodes, 2), ("--chunk", args.chunk, 1),
+                               ("--train-seconds", args.train_seconds, 0)):
+        if value < least:  # two episodes at least for a standard error
+            p.error(f"{flag} {value}: must be at least {least}")
     return args
 
 
@@ -173,11 +177,19 @@ def _load(folder, initial, fields):
 def _train(args, config, hp, trainer, state, t0, out, before=None):
     """Train to --env-steps or --train-seconds; write the policy and training.json to `out`.
 
-    before: the training.json of the run being resumed (its log and seconds go on).
+    before: the training.json of the run being resumed (its log and seconds go on); a `state`
+    ahead of it (a run cut off before writing it) is said with a warning.
     """
     run = jax.jit(trainer.run, static_argnums=2)
     done_iters = start_iters = int(state.iteration)
+    steps = lambda iters: iters * config.batch_size
     log = list(before["training_log"]) if before else []
+    if before:
+        print(f"resumed at {steps(start_iters)} env steps", flush=True)
+        if steps(start_iters) != before["env_steps_trained"]:  # cut off between train_state/ and training.json
+            print(f"warning: train_state/ is at {steps(start_iters)} env steps, training.json at "
+                  f"{before['env_steps_trained']}: going on from train_state/; the log of the steps "
+                  "between them is lost (the new piece's resumed_from_env_steps says where)", flush=True)
     seconds_before = before["train_seconds"] if before else 0.0
     while done_iters < config.num_iterations and time.perf_counter() - t0 < args.train_seconds:
         n = min(args.chunk, config.num_iterations - done_iters)
@@ -185,7 +197,7 @@ def _train(args, config, hp, trainer, state, t0, out, before=None):
         done_iters += n
         # NaN, not a numpy warning, for a chunk that finished no episode
         m = {k: float(nanmean(v)) for k, v in metrics.items() if k in ("episode_return", "episode_length", "mean_reward")}
-        m.update(env_steps=done_iters * config.batch_size,
+        m.update(env_steps=steps(done_iters),
                  seconds=round(seconds_before + time.perf_counter() - t0, 1))
         log.append(m)
         print(json.dumps(m), flush=True)
@@ -193,16 +205,16 @@ def _train(args, config, hp, trainer, state, t0, out, before=None):
     # and a later window with --resume
     _save(out, "policy", state, POLICY_FIELDS)
     _save(out, "train_state", state, RESUME_FIELDS)
-    piece = {"env_steps_trained": done_iters * config.batch_size,
-             **({"resumed_from_env_steps": start_iters * config.batch_size} if before else {}),
+    piece = {"env_steps_trained": steps(done_iters),
+             **({"resumed_from_env_steps": steps(start_iters)} if before else {}),
              "train_seconds": round(time.perf_counter() - t0, 1), "machine": _machine()}
     training = {
         "env": args.env, "env_steps": args.env_steps, "seed": args.seed,
         "config": {k: getattr(config, k) for k in ("num_envs", "num_steps", "num_minibatches", "num_epochs",
                                                    "hidden_sizes")},
         "hparams": {"norm_obs": 1.0, "scale_reward": 1.0, "anneal_lr": 0.0, "others": "defaults"},
-        "env_steps_trained": done_iters * config.batch_size,
-        "train_seconds": round(seconds_before + piece["train_seconds"], 1), "machine": _machine(),
+        "env_steps_trained": piece["env_steps_trained"],
+        "train_seconds": round(seconds_before + piece["train_seconds"], 1), "machine": piece["machine"],
         "versions": library_versions(), "training_log": log,
         "pieces": [*(before.get("pieces", []) if before else []), piece]}
     write_atomic(out / "training.json", json.dumps(training, indent=2))
@@ -214,28 +226,37 @@ def _machine() -> str:
     return f"{platform.machine()}, {d.platform} {d.device_kind}"
 
 
+def _resolve(args):
+    """(out folder, the training.json read back or None) for the parsed flags; fills in args'
+    env, seed and env_steps (for --evaluate-only and --resume, from that run's training.json).
+
+    Reads no more than training.json, and raises SystemExit for a folder the flags cannot use.
+    """
+    out = Path(args.out or ("runs/soccer_check" if args.env == ENVS[0] else "runs/soccer_check_humanoid"))
+    if not (args.evaluate_only or args.resume):
+        args.env_steps = 98_304 if args.env_steps is None else args.env_steps
+        return out, None
+    flag, needs = ("--resume", "train_state") if args.resume else ("--evaluate-only", "policy")
+    if not (out / "training.json").is_file() or not (out / needs).is_dir():
+        raise SystemExit(f"{flag}: {out} has no training.json and {needs}/ (a training run writes both)")
+    training = json.loads((out / "training.json").read_text())
+    if args.resume and args.env_steps is not None and args.env_steps < training["env_steps_trained"]:
+        raise SystemExit(f"--resume --env-steps {args.env_steps}: {out} has trained "
+                         f"{training['env_steps_trained']} already; give more, or leave it out")
+    if not args.resume or args.env_steps is None:
+        args.env_steps = training["env_steps"]
+    args.env, args.seed = training["env"], training["seed"]
+    args.num_envs, args.num_steps = training["config"]["num_envs"], training["config"]["num_steps"]
+    return out, training
+
+
 def main(argv=None):
     args = _parse(argv)
     t0 = time.perf_counter()
     compile_cache.enable(args.cache_dir)
-    out = Path(args.out or ("runs/soccer_check" if args.env == ENVS[0] else "runs/soccer_check_humanoid"))
-    if args.evaluate_only or args.resume:
-        flag, needs = ("--resume", "train_state") if args.resume else ("--evaluate-only", "policy")
-        if not (out / "training.json").is_file() or not (out / needs).is_dir():
-            raise SystemExit(f"{flag}: {out} has no training.json and {needs}/ "
-                             "(a training run writes both)")
-        training = json.loads((out / "training.json").read_text())
-        if args.resume and args.env_steps is not None and args.env_steps < training["env_steps_trained"]:
-            raise SystemExit(f"--resume --env-steps {args.env_steps}: {out} has trained "
-                             f"{training['env_steps_trained']} already; give more, or leave it out")
-        if not args.resume or args.env_steps is None:
-            args.env_steps = training["env_steps"]
-        args.env, args.seed, sizes = training["env"], training["seed"], training["config"]
-        setup = (args.env, sizes["num_envs"], sizes["num_steps"], args.env_steps, args.seed)
-    else:
-        args.env_steps = 98_304 if args.env_steps is None else args.env_steps
-        setup = (args.env, args.num_envs, args.num_steps, args.env_steps, args.seed)
-    config, hp, trainer, initial, key_eval = _setup(*setup)
+    out, training = _resolve(args)
+    config, hp, trainer, initial, key_eval = _setup(args.env, args.num_envs, args.num_steps, args.env_steps,
+                                                    args.seed)
 
     # compiled before training, so that --train-seconds leaves only the evaluation's run time
     evaluate = make_evaluate(trainer, hp, args.episodes).lower(initial, key_eval, jnp.asarray(False)).compile()
@@ -244,12 +265,6 @@ def main(argv=None):
         state = _load(out / "policy", initial, POLICY_FIELDS)
     elif args.resume:
         start = _load(out / "train_state", initial, RESUME_FIELDS)
-        at = int(start.iteration) * config.batch_size
-        print(f"resumed at {at} env steps", flush=True)
-        if at != training["env_steps_trained"]:  # cut off between writing train_state/ and training.json
-            print(f"warning: train_state/ is at {at} env steps, training.json at "
-                  f"{training['env_steps_trained']}: going on from train_state/; the log of the steps "
-                  "between them is lost (the new piece's resumed_from_env_steps says where)", flush=True)
         state, training = _train(args, config, hp, trainer, start, t0, out, before=training)
     else:
         out.mkdir(parents=True, exist_ok=True)

@@ -1,5 +1,7 @@
-"""`python -m experiments.soccer_check` end to end at a toy size: the files it writes, and an
-evaluation of the saved policy (`--evaluate-only`) equal to the one made right after training."""
+"""`python -m experiments.soccer_check` end to end at a toy size: the files it writes, an
+evaluation of the saved policy (`--evaluate-only`) equal to the one made right after training,
+`--resume` (a normal one and one after a cut-off run); and, without compiling, what each mode
+reads from training.json and what train_state/ carries over."""
 import json
 
 import jax
@@ -9,22 +11,27 @@ import pytest
 
 from experiments import soccer_check
 
-TINY = ["--num-envs", "4", "--num-steps", "4", "--env-steps", "16", "--episodes", "2", "--chunk", "1"]
+TINY = ["--num-envs", "4", "--num-steps", "4", "--env-steps", "32", "--episodes", "2", "--chunk", "1"]
 
 
 # at this size no episode ends within a chunk: its log line is NaN, with no numpy warning
 @pytest.mark.filterwarnings("error::RuntimeWarning")
 def test_train_then_evaluate_the_saved_policy(tmp_path, capsys):
+    # one training program is compiled in all: the first run is stopped by --train-seconds 0
+    # before its first chunk, so that --resume trains on with the same Config (32 steps; a
+    # larger --env-steps would be another program, checked without compiling below)
     out = tmp_path / "soccer"
-    soccer_check.main([*TINY, "--out", str(out)])
+    soccer_check.main([*TINY, "--train-seconds", "0", "--out", str(out)])
     first = json.loads((out / "result.json").read_text())
     training = json.loads((out / "training.json").read_text())
-    assert first["env"] == "soccer_walker2d" and first["env_steps_trained"] == 16 == training["env_steps_trained"]
+    assert first["env"] == "soccer_walker2d" and first["env_steps_trained"] == 0 == training["env_steps_trained"]
+    assert training["env_steps"] == 32 and first["training_log"] == [] and training["pieces"][0]["env_steps_trained"] == 0
     assert training["config"]["num_envs"] == 4 and "num_envs" not in training  # sizes kept once, in config
-    assert len(first["training_log"]) == 1 and (out / "policy").is_dir() and (out / "result.md").is_file()
+    assert (out / "policy").is_dir() and (out / "result.md").is_file()
     assert set(first["policies"]) == {"trained", "random", "untrained"}
     for stats in first["policies"].values():
         assert 1 <= stats["length"]["mean"] <= 500 and np.isfinite(stats["ball_progress"]["mean"])
+    assert first["policies"]["trained"] == first["policies"]["untrained"]  # nothing trained: the same policy
     assert first["versions"]["mujoco-mjx"] and not first["evaluation"]["from_saved_policy"]
 
     # the env and sizes come from training.json, not from the flags (TINY's are not passed)
@@ -34,32 +41,33 @@ def test_train_then_evaluate_the_saved_policy(tmp_path, capsys):
     assert again["policies"] == first["policies"]  # same policy, same starts, same device
     assert "evaluated on" not in (out / "result.md").read_text()  # same machine: said once
 
-    # --resume trains on from train_state/ to a larger --env-steps: 16 more steps, one more
-    # log line, and the optimizer state carried over (Adam's step count goes on from the first
-    # piece's 1 iteration x 10 epochs x 4 minibatches instead of starting again at 0)
-    soccer_check.main(["--resume", "--env-steps", "32", "--episodes", "2", "--out", str(out)])
+    # --resume trains on from train_state/ to the run's --env-steps: two chunks, two log lines
+    soccer_check.main(["--resume", "--episodes", "2", "--chunk", "1", "--out", str(out)])
     resumed = json.loads((out / "training.json").read_text())
     assert resumed["env_steps_trained"] == 32 and resumed["env_steps"] == 32
-    assert resumed["training_log"][0] == training["training_log"][0] and len(resumed["training_log"]) == 2
-    assert [p["env_steps_trained"] for p in resumed["pieces"]] == [16, 32]
+    assert [m["env_steps"] for m in resumed["training_log"]] == [16, 32]
+    assert [(p["env_steps_trained"], p.get("resumed_from_env_steps")) for p in resumed["pieces"]] == [(0, None), (32, 0)]
     with ocp.StandardCheckpointer() as ckpt:  # read back by orbax alone, without a target tree
         kept = ckpt.restore((out / "train_state").absolute())
     counts = [int(leaf) for path, leaf in jax.tree_util.tree_flatten_with_path(kept["opt_state"])[0]
               if getattr(path[-1], "key", None) == "count"]
+    # Adam's steps: 2 iterations x 10 epochs x 4 minibatches
     assert counts and set(counts) == {80} and int(kept["iteration"]) == 2
     assert "env_state" not in kept
-    assert json.loads((out / "result.json").read_text())["policies"]["trained"] != first["policies"]["trained"]
-    assert resumed["pieces"][1]["resumed_from_env_steps"] == 16 and "warning" not in capsys.readouterr().out
+    trained = json.loads((out / "result.json").read_text())["policies"]["trained"]
+    assert trained != first["policies"]["trained"] and "warning" not in capsys.readouterr().out
 
     # a run cut off after train_state/ but before training.json: the state (at 32) is ahead of
-    # the log (the first piece's, at 16); --resume says so and goes on from the state (here to
-    # its own 32 steps, so nothing more is trained)
+    # the log (the first piece's, at 0); --resume says so and goes on from the state, here to
+    # its own 32 steps, so that nothing is trained (a resume from anything but the saved state
+    # would train 32 steps and log them)
     (out / "training.json").write_text(json.dumps(training))
     soccer_check.main(["--resume", "--env-steps", "32", "--episodes", "2", "--out", str(out)])
-    assert "train_state/ is at 32 env steps, training.json at 16" in capsys.readouterr().out
+    assert "train_state/ is at 32 env steps, training.json at 0" in capsys.readouterr().out
     cut = json.loads((out / "training.json").read_text())
-    assert cut["env_steps_trained"] == 32 and len(cut["training_log"]) == 1
-    assert [(p["env_steps_trained"], p.get("resumed_from_env_steps")) for p in cut["pieces"]] == [(16, None), (32, 32)]
+    assert cut["env_steps_trained"] == 32 and cut["training_log"] == []
+    assert [(p["env_steps_trained"], p.get("resumed_from_env_steps")) for p in cut["pieces"]] == [(0, None), (32, 32)]
+    assert json.loads((out / "result.json").read_text())["policies"]["trained"] == trained  # the state at 32
 
 
 def test_evaluate_only_and_resume_refuse_bad_input(tmp_path, capsys):
@@ -74,3 +82,43 @@ def test_evaluate_only_and_resume_refuse_bad_input(tmp_path, capsys):
     with pytest.raises(SystemExit):  # argparse's usage error, before anything is read
         soccer_check.main(["--resume", "--evaluate-only", "--out", str(tmp_path)])
     assert "--resume and --evaluate-only: choose one" in capsys.readouterr().err
+    for flag, value in (("--episodes", "1"), ("--chunk", "0"), ("--train-seconds", "-1")):
+        with pytest.raises(SystemExit):
+            soccer_check.main([flag, value, "--out", str(tmp_path)])
+        assert f"{flag} {float(value) if flag == '--train-seconds' else value}: must be at least" in capsys.readouterr().err
+
+
+def test_resume_and_evaluate_only_take_the_run_from_training_json(tmp_path):
+    """The flags each mode ends up with, read from a run's training.json (nothing compiled)."""
+    (tmp_path / "train_state").mkdir()
+    (tmp_path / "policy").mkdir()
+    run = {"env": "soccer_humanoid", "seed": 3, "env_steps": 64, "env_steps_trained": 32,
+           "config": {"num_envs": 8, "num_steps": 2}}
+    (tmp_path / "training.json").write_text(json.dumps(run))
+    for flags, env_steps in ((["--resume"], 64), (["--resume", "--env-steps", "128"], 128),
+                             (["--evaluate-only", "--env-steps", "128"], 64)):
+        args = soccer_check._parse([*flags, "--num-envs", "99", "--seed", "7", "--out", str(tmp_path)])
+        out, training = soccer_check._resolve(args)
+        assert out == tmp_path and training == run
+        assert (args.env, args.seed, args.num_envs, args.num_steps, args.env_steps) == ("soccer_humanoid", 3, 8, 2, env_steps)
+    args = soccer_check._parse(["--out", str(tmp_path)])  # a new run: its own flags and the default steps
+    assert soccer_check._resolve(args) == (tmp_path, None) and args.env_steps == 98_304 and args.num_envs == 32
+
+
+def test_train_state_round_trip_carries_the_optimizer_state(tmp_path, tiny_trainer, tiny_default):
+    """What --resume reads back of a trained state (here TINY's cartpole after 4 iterations) into
+    a fresh one: every field it keeps, Adam's step counts included; the env states stay fresh."""
+    hp, trained, _ = tiny_default
+    soccer_check._save(tmp_path, "train_state", trained, soccer_check.RESUME_FIELDS)
+    fresh = jax.jit(tiny_trainer.init)(jax.random.key(1), hp)
+    back = soccer_check._load(tmp_path / "train_state", fresh, soccer_check.RESUME_FIELDS)
+    for field in soccer_check.RESUME_FIELDS:
+        jax.tree.map(_assert_equal, getattr(back, field), getattr(trained, field))
+    jax.tree.map(_assert_equal, back.env_state, fresh.env_state)
+    assert int(back.iteration) == 4 and not list(tmp_path.glob("*.tmp-*"))
+
+
+def _assert_equal(a, b):
+    if jax.dtypes.issubdtype(a.dtype, jax.dtypes.prng_key):
+        a, b = jax.random.key_data(a), jax.random.key_data(b)
+    np.testing.assert_array_equal(a, b)
