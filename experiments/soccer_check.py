@@ -177,19 +177,12 @@ def _load(folder, initial, fields):
 def _train(args, config, hp, trainer, state, t0, out, before=None):
     """Train to --env-steps or --train-seconds; write the policy and training.json to `out`.
 
-    before: the training.json of the run being resumed (its log and seconds go on); a `state`
-    ahead of it (a run cut off before writing it) is said with a warning.
+    before: the training.json of the run being resumed (its log and seconds go on).
     """
     run = jax.jit(trainer.run, static_argnums=2)
     done_iters = start_iters = int(state.iteration)
     steps = lambda iters: iters * config.batch_size
     log = list(before["training_log"]) if before else []
-    if before:
-        print(f"resumed at {steps(start_iters)} env steps", flush=True)
-        if steps(start_iters) != before["env_steps_trained"]:  # cut off between train_state/ and training.json
-            print(f"warning: train_state/ is at {steps(start_iters)} env steps, training.json at "
-                  f"{before['env_steps_trained']}: going on from train_state/; the log of the steps "
-                  "between them is lost (the new piece's resumed_from_env_steps says where)", flush=True)
     seconds_before = before["train_seconds"] if before else 0.0
     while done_iters < config.num_iterations and time.perf_counter() - t0 < args.train_seconds:
         n = min(args.chunk, config.num_iterations - done_iters)
@@ -230,7 +223,9 @@ def _resolve(args):
     """(out folder, the training.json read back or None) for the parsed flags; fills in args'
     env, seed and env_steps (for --evaluate-only and --resume, from that run's training.json).
 
-    Reads no more than training.json, and raises SystemExit for a folder the flags cannot use.
+    Reads training.json and, for --resume, train_state/'s iteration (a state ahead of the log,
+    from a run cut off between writing the two, is said with a warning); raises SystemExit for a
+    folder the flags cannot use. Nothing is compiled.
     """
     out = Path(args.out or ("runs/soccer_check" if args.env == ENVS[0] else "runs/soccer_check_humanoid"))
     if not (args.evaluate_only or args.resume):
@@ -240,13 +235,24 @@ def _resolve(args):
     if not (out / "training.json").is_file() or not (out / needs).is_dir():
         raise SystemExit(f"{flag}: {out} has no training.json and {needs}/ (a training run writes both)")
     training = json.loads((out / "training.json").read_text())
-    if args.resume and args.env_steps is not None and args.env_steps < training["env_steps_trained"]:
-        raise SystemExit(f"--resume --env-steps {args.env_steps}: {out} has trained "
-                         f"{training['env_steps_trained']} already; give more, or leave it out")
-    if not args.resume or args.env_steps is None:
-        args.env_steps = training["env_steps"]
     args.env, args.seed = training["env"], training["seed"]
     args.num_envs, args.num_steps = training["config"]["num_envs"], training["config"]["num_steps"]
+    if args.resume:
+        try:
+            iteration = int(checkpoint.read(out / "train_state")["iteration"])
+        except Exception as e:  # noqa: BLE001  (orbax's errors for a folder it cannot read vary)
+            raise SystemExit(f"--resume: {out / 'train_state'} cannot be read ({type(e).__name__}: {e})") from e
+        at, logged = iteration * args.num_envs * args.num_steps, training["env_steps_trained"]
+        if args.env_steps is not None and args.env_steps < at:
+            raise SystemExit(f"--resume --env-steps {args.env_steps}: {out} has trained {at} already; "
+                             "give more, or leave it out")
+        print(f"resuming at {at} env steps", flush=True)
+        if at != logged:  # cut off between writing train_state/ and training.json
+            print(f"warning: train_state/ is at {at} env steps, training.json at {logged}: going on from "
+                  "train_state/; the log of the steps between them is lost (the new piece's "
+                  "resumed_from_env_steps says where)", flush=True)
+    if not args.resume or args.env_steps is None:
+        args.env_steps = training["env_steps"]
     return out, training
 
 

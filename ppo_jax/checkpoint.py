@@ -61,6 +61,13 @@ def _read_stored(ckpt, path) -> dict:
     return ckpt.restore(path, _zeros_of(getattr(meta, "item_metadata", meta)))  # older orbax: the tree
 
 
+def read(path) -> dict:
+    """The stored tree of the checkpoint at `path` as nested dicts of NumPy arrays, without a
+    target (so without building the state first; PRNG keys as their uint32 data)."""
+    with ocp.StandardCheckpointer() as ckpt:
+        return _read_stored(ckpt, Path(path).absolute())
+
+
 def keep(path, dst, fields: tuple[str, ...] = ("params", "obs_stats")) -> Path:
     """Copy only these top-level fields of the checkpoint at `path` to a new one at `dst`.
 
@@ -69,8 +76,7 @@ def keep(path, dst, fields: tuple[str, ...] = ("params", "obs_stats")) -> Path:
     fields=fields)` reads it back.
     """
     path = Path(path).absolute()
-    with ocp.StandardCheckpointer() as ckpt:
-        stored = _read_stored(ckpt, path)
+    stored = read(path)
     missing = [f for f in fields if f not in stored]
     if missing:
         raise ValueError(f"{path}: the checkpoint has no {', '.join(missing)}; it has {', '.join(sorted(stored))}")

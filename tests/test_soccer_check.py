@@ -10,7 +10,11 @@ import orbax.checkpoint as ocp
 import pytest
 
 from experiments import soccer_check
+from ppo_jax import checkpoint
 
+# a training.json as _resolve reads it: 8 envs x 2 steps, 32 of 64 env steps trained
+RUN = {"env": "soccer_humanoid", "seed": 3, "env_steps": 64, "env_steps_trained": 32,
+       "config": {"num_envs": 8, "num_steps": 2}}
 TINY = ["--num-envs", "4", "--num-steps", "4", "--env-steps", "32", "--episodes", "2", "--chunk", "1"]
 
 
@@ -75,10 +79,14 @@ def test_evaluate_only_and_resume_refuse_bad_input(tmp_path, capsys):
         soccer_check.main(["--evaluate-only", "--out", str(tmp_path)])
     with pytest.raises(SystemExit, match="training.json and train_state/"):
         soccer_check.main(["--resume", "--out", str(tmp_path)])
-    (tmp_path / "train_state").mkdir()  # a trained folder, as far as the check reads it
-    (tmp_path / "training.json").write_text(json.dumps({"env_steps_trained": 32, "env_steps": 32}))
-    with pytest.raises(SystemExit, match="--env-steps 16: .* has trained 32 already"):
-        soccer_check.main(["--resume", "--env-steps", "16", "--out", str(tmp_path)])
+    (tmp_path / "train_state").mkdir()  # not a checkpoint
+    (tmp_path / "training.json").write_text(json.dumps(RUN))
+    with pytest.raises(SystemExit, match="train_state cannot be read"):
+        soccer_check.main(["--resume", "--out", str(tmp_path)])
+    (tmp_path / "train_state").rmdir()
+    checkpoint.save(tmp_path / "train_state", {"iteration": np.int32(3)})  # 3 x 16 steps, ahead of the log's 32
+    with pytest.raises(SystemExit, match="--env-steps 40: .* has trained 48 already"):
+        soccer_check.main(["--resume", "--env-steps", "40", "--out", str(tmp_path)])
     with pytest.raises(SystemExit):  # argparse's usage error, before anything is read
         soccer_check.main(["--resume", "--evaluate-only", "--out", str(tmp_path)])
     assert "--resume and --evaluate-only: choose one" in capsys.readouterr().err
@@ -88,19 +96,18 @@ def test_evaluate_only_and_resume_refuse_bad_input(tmp_path, capsys):
         assert f"{flag} {float(value) if flag == '--train-seconds' else value}: must be at least" in capsys.readouterr().err
 
 
-def test_resume_and_evaluate_only_take_the_run_from_training_json(tmp_path):
+def test_resume_and_evaluate_only_take_the_run_from_training_json(tmp_path, capsys):
     """The flags each mode ends up with, read from a run's training.json (nothing compiled)."""
-    (tmp_path / "train_state").mkdir()
+    checkpoint.save(tmp_path / "train_state", {"iteration": np.int32(2)})  # 2 x 16 steps, as logged
     (tmp_path / "policy").mkdir()
-    run = {"env": "soccer_humanoid", "seed": 3, "env_steps": 64, "env_steps_trained": 32,
-           "config": {"num_envs": 8, "num_steps": 2}}
-    (tmp_path / "training.json").write_text(json.dumps(run))
+    (tmp_path / "training.json").write_text(json.dumps(RUN))
     for flags, env_steps in ((["--resume"], 64), (["--resume", "--env-steps", "128"], 128),
                              (["--evaluate-only", "--env-steps", "128"], 64)):
         args = soccer_check._parse([*flags, "--num-envs", "99", "--seed", "7", "--out", str(tmp_path)])
         out, training = soccer_check._resolve(args)
-        assert out == tmp_path and training == run
+        assert out == tmp_path and training == RUN
         assert (args.env, args.seed, args.num_envs, args.num_steps, args.env_steps) == ("soccer_humanoid", 3, 8, 2, env_steps)
+    assert "resuming at 32 env steps" in capsys.readouterr().out
     args = soccer_check._parse(["--out", str(tmp_path)])  # a new run: its own flags and the default steps
     assert soccer_check._resolve(args) == (tmp_path, None) and args.env_steps == 98_304 and args.num_envs == 32
 
