@@ -91,7 +91,7 @@ def _parse(argv):
         p.error("--resume and --evaluate-only: choose one")
     for flag, value, least in (("--episodes", args.episodes, 2), ("--chunk", args.chunk, 1),
                                ("--train-seconds", args.train_seconds, 0)):
-        if value < least:  # two episodes at least for a standard error
+        if value < least:  # --episodes: two at least, for a standard error
             p.error(f"{flag} {value}: must be at least {least}")
     return args
 
@@ -222,7 +222,8 @@ def _machine() -> str:
 
 def _resolve(args):
     """(out folder, the training.json read back or None) for the parsed flags; fills in args'
-    env, seed and env_steps (for --evaluate-only and --resume, from that run's training.json).
+    env_steps, and for --evaluate-only and --resume its env, seed, num_envs and num_steps from
+    that run's training.json.
 
     Reads training.json and, for --resume, train_state/'s iteration (a state ahead of the log,
     from a run cut off between writing the two, is said with a warning); raises SystemExit for a
