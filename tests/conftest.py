@@ -9,6 +9,7 @@ import importlib.util
 from pathlib import Path
 
 import jax
+import numpy as np
 import pytest
 
 from ppo_jax import Config, HParams, make_trainer
@@ -34,6 +35,17 @@ def load_benchmark():
         spec.loader.exec_module(module)
         return module
     return load
+
+
+@pytest.fixture(scope="session")
+def assert_trees_equal():
+    """assert_trees_equal(a, b): every leaf of two pytrees exactly equal (PRNG keys by their data)."""
+    def data(x):
+        return jax.random.key_data(x) if jax.dtypes.issubdtype(x.dtype, jax.dtypes.prng_key) else x
+
+    def check(a, b):
+        jax.tree.map(lambda x, y: np.testing.assert_array_equal(data(x), data(y)), a, b)
+    return check
 
 
 # 4 envs × 8 steps = 32 samples per iteration, 2 epochs of 2 minibatches of 16, 4 iterations.

@@ -70,14 +70,6 @@ def _hp(**changes) -> HParams:
     return HParams.make(**(BASE | changes))
 
 
-def _data(x):
-    return jax.random.key_data(x) if jnp.issubdtype(x.dtype, jax.dtypes.prng_key) else x
-
-
-def _assert_trees_equal(a, b):
-    jax.tree.map(lambda x, y: np.testing.assert_array_equal(_data(x), _data(y)), a, b)
-
-
 def _trees_equal(a, b) -> bool:
     return all(jax.tree.leaves(jax.tree.map(lambda x, y: bool(np.array_equal(x, y)), a, b)))
 
@@ -191,7 +183,7 @@ def inner_cases(fam_trainer, fam_batch):
     return state, {name: _lane(out, i) for i, name in enumerate(INNER)}
 
 
-def test_kle_stop_keeps_the_first_epochs_policy_and_trains_the_critic(inner_cases):
+def test_kle_stop_keeps_the_first_epochs_policy_and_trains_the_critic(inner_cases, assert_trees_equal):
     start, cases = inner_cases
     params, opt, metrics = cases["stop"]
     ref_params, ref_opt, ref_metrics = cases["K=1"]
@@ -199,8 +191,8 @@ def test_kle_stop_keeps_the_first_epochs_policy_and_trains_the_critic(inner_case
     assert metrics["epochs_applied"] == 1.0  # ... so only that one was applied to the policy
     assert ref_metrics["epochs_applied"] == 1.0
     # the policy and its Adam state are those of one epoch, bit for bit (same epoch-0 key)
-    _assert_trees_equal(params["actor"], ref_params["actor"])
-    _assert_trees_equal(opt["policy"], ref_opt["policy"])
+    assert_trees_equal(params["actor"], ref_params["actor"])
+    assert_trees_equal(opt["policy"], ref_opt["policy"])
     assert not _trees_equal(params["actor"], start.params["actor"])
     # the critic kept training for the other two epochs
     assert not _trees_equal(params["critic"], ref_params["critic"])
@@ -208,37 +200,37 @@ def test_kle_stop_keeps_the_first_epochs_policy_and_trains_the_critic(inner_case
     assert int(opt["policy"][0].count) == FAM.num_minibatches
 
 
-def test_kle_rollback_restores_the_policy_and_trains_the_critic(inner_cases):
+def test_kle_rollback_restores_the_policy_and_trains_the_critic(inner_cases, assert_trees_equal):
     start, cases = inner_cases
     params, opt, metrics = cases["rollback"]
     assert metrics["kl_last"] > TINY_TARGET
     assert metrics["epochs_applied"] == 0.0
-    _assert_trees_equal(params["actor"], start.params["actor"])
-    _assert_trees_equal(opt["policy"], start.opt_state["policy"])
+    assert_trees_equal(params["actor"], start.params["actor"])
+    assert_trees_equal(opt["policy"], start.opt_state["policy"])
     assert not _trees_equal(params["critic"], start.params["critic"])
     assert int(opt["value"][0].count) == 3 * FAM.num_minibatches
     # After the first epoch both modes update the critic alone, and the first epoch is the
     # same computation in both (the rollback comes after it), so their critics agree exactly.
-    _assert_trees_equal(params["critic"], cases["stop"][0]["critic"])
-    _assert_trees_equal(opt["value"], cases["stop"][1]["value"])
+    assert_trees_equal(params["critic"], cases["stop"][0]["critic"])
+    assert_trees_equal(opt["value"], cases["stop"][1]["value"])
 
 
-def test_without_grad_clipping_the_critic_ignores_early_stopping(inner_cases):
+def test_without_grad_clipping_the_critic_ignores_early_stopping(inner_cases, assert_trees_equal):
     # The value network has its own parameters, optimizer and loss term, so only the shared
     # global-norm clip couples it to the policy. Without the clip, the K epochs of the critic
     # are the same whatever the policy does; with it (grad norms here are > 0.5) they are not.
     _, cases = inner_cases
     none = cases["none, no clip"][0]["critic"]
-    _assert_trees_equal(cases["stop, no clip"][0]["critic"], none)
-    _assert_trees_equal(cases["rollback, no clip"][0]["critic"], none)
+    assert_trees_equal(cases["stop, no clip"][0]["critic"], none)
+    assert_trees_equal(cases["rollback, no clip"][0]["critic"], none)
     assert cases["none"][2]["grad_norm"] > HParams.make().max_grad_norm
     assert not _trees_equal(cases["stop"][0]["critic"], cases["none"][0]["critic"])
 
 
 @pytest.mark.parametrize("mode", ["stop", "rollback"])
-def test_a_target_never_crossed_is_no_early_stopping(inner_cases, mode):
+def test_a_target_never_crossed_is_no_early_stopping(inner_cases, mode, assert_trees_equal):
     _, cases = inner_cases
-    _assert_trees_equal(cases[f"{mode}, never"], cases["none"])
+    assert_trees_equal(cases[f"{mode}, never"], cases["none"])
     assert cases["none"][2]["epochs_applied"] == 3.0
 
 
@@ -281,7 +273,7 @@ def test_kl_estimator_choice_changes_kl_last(fam_trainer, fam_batch):
 # ---------------------------------------------------------------------------------------
 # 4. A masked epoch budget equals the same budget compiled statically
 
-def test_masked_budget_equals_static_budget(fam_train):
+def test_masked_budget_equals_static_budget(fam_train, assert_trees_equal):
     # Epoch e shuffles with jax.random.split(key, Config.num_epochs)[e]; JAX's default
     # partitionable threefry makes split(key, 3) the first 3 rows of split(key, 6), so the
     # masked program sees the same shuffles as the static one.
@@ -289,7 +281,7 @@ def test_masked_budget_equals_static_budget(fam_train):
     hp, key = _hp(epochs=3.0), jax.random.key(11)
     state3, metrics3 = fam_train(key, hp)
     state6, metrics6 = masked(key, hp)
-    _assert_trees_equal(state6, state3)
+    assert_trees_equal(state6, state3)
     for name in metrics3:
         np.testing.assert_array_equal(metrics6[name], metrics3[name], err_msg=name)
     np.testing.assert_array_equal(metrics6["epochs_applied"], 3.0)

@@ -112,7 +112,8 @@ def test_resume_and_evaluate_only_take_the_run_from_training_json(tmp_path, caps
     assert soccer_check._resolve(args) == (tmp_path, None) and args.env_steps == 98_304 and args.num_envs == 32
 
 
-def test_train_state_round_trip_carries_the_optimizer_state(tmp_path, tiny_trainer, tiny_default):
+def test_train_state_round_trip_carries_the_optimizer_state(tmp_path, tiny_trainer, tiny_default,
+                                                             assert_trees_equal):
     """What --resume reads back of a trained state (here TINY's cartpole after 4 iterations) into
     a fresh one: every field it keeps, Adam's step counts included; the env states stay fresh."""
     hp, trained, _ = tiny_default
@@ -120,12 +121,6 @@ def test_train_state_round_trip_carries_the_optimizer_state(tmp_path, tiny_train
     fresh = jax.jit(tiny_trainer.init)(jax.random.key(1), hp)
     back = soccer_check._load(tmp_path / "train_state", fresh, soccer_check.RESUME_FIELDS)
     for field in soccer_check.RESUME_FIELDS:
-        jax.tree.map(_assert_equal, getattr(back, field), getattr(trained, field))
-    jax.tree.map(_assert_equal, back.env_state, fresh.env_state)
+        assert_trees_equal(getattr(back, field), getattr(trained, field))
+    assert_trees_equal(back.env_state, fresh.env_state)
     assert int(back.iteration) == 4 and not list(tmp_path.glob("*.tmp-*"))
-
-
-def _assert_equal(a, b):
-    if jax.dtypes.issubdtype(a.dtype, jax.dtypes.prng_key):
-        a, b = jax.random.key_data(a), jax.random.key_data(b)
-    np.testing.assert_array_equal(a, b)
