@@ -43,7 +43,8 @@ def kinematic_init(sys, q, qd, act=None, ctrl=None):
     # Body velocities about the body origins (cvel is about the root subtree's centre of mass).
     lever = Transform.create(pos=d.xpos[1:] - d.subtree_com[sys.body_rootid[1:]])
     xd = lever.vmap().do(Motion(vel=d.cvel[1:, 3:], ang=d.cvel[1:, :3]))
-    fields = dict(d.__dict__, contact=_reformat_contact(sys, d.contact))
+    contact = d._impl.contact if hasattr(d, "_impl") else d.contact  # `Data.contact` is deprecated
+    fields = dict(d.__dict__, contact=_reformat_contact(sys, contact))
     return State(q=d.qpos, qd=d.qvel, x=Transform(pos=d.xpos[1:], rot=d.xquat[1:]), xd=xd,
                  **fields)
 

@@ -30,8 +30,10 @@ def test_kinematic_reset_gives_brax_trajectory(name):
     """The kinematics-only reset (no collision or solver) starts the same trajectory, bit for bit,
     as Brax's reset by a full `mjx.forward`: the same observations and body poses at reset, then
     the same observations, rewards and terminations over 12 random-action steps. The body
-    velocities at reset (`xd`, which these tasks do not read) agree to float32 rounding: the two
-    programs compile the same products differently (Walker2d: 4.7e-10 apart on 1e-3)."""
+    velocities at reset (`xd`, which these tasks do not read) agree to float32 rounding at the
+    velocities' scale: the two programs compile the same products differently (Walker2d: 4.7e-10
+    apart on 1e-3; Ant on an AMD EPYC: 3.7e-9 apart on 9.7e-4, a relative 3.8e-6, in an array
+    whose largest entry is 0.08), so a tolerance relative to each entry alone is too tight."""
 
     def rollout(env, keys, actions):
         def one(key, acts):
@@ -56,6 +58,7 @@ def test_kinematic_reset_gives_brax_trajectory(name):
                     strict=True):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
     for x, y in zip(xd_k, xd_f, strict=True):
-        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=2e-6, atol=1e-9)
+        x, y = np.asarray(x), np.asarray(y)
+        np.testing.assert_allclose(x, y, rtol=2e-6, atol=1e-6 * np.abs(y).max())
     # The two resets did differ: only Brax's ran the dynamics (qacc, under gravity, is not 0).
     assert np.all(np.asarray(qacc_kinematic) == 0) and np.any(np.asarray(qacc_full) != 0)
