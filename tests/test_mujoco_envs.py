@@ -56,7 +56,10 @@ class Tol(NamedTuple):
 
 # Measured maxima, as "resync obs / reward; free obs / reward over the free steps".
 TOL = {
-    "halfcheetah": Tol(5e-4, 5e-5, 10, 3e-4, 3e-5),  # 1.6e-4 / 1.2e-5; 7.3e-5 / 6.7e-6
+    # HalfCheetah's resync maximum depends on the CPU that compiles our float32 step: 1.6e-4 on
+    # the machine that measured the rest, 8.5e-4 on an AMD EPYC (mujoco-mjx 4.1.0, 2026-12-18;
+    # obs entry 14, the front thigh's angular velocity, at step 184).
+    "halfcheetah": Tol(2.5e-3, 5e-5, 10, 3e-4, 3e-5),  # 8.5e-4 / 1.3e-5; 7.3e-5 / 6.7e-6
     "hopper": Tol(2e-5, 6e-5, 50, 2e-5, 3e-6),  # 5.6e-6 / 1.8e-5; 5.9e-6 / 9.1e-7 (falls at 24)
     "walker2d": Tol(1.5e-4, 1e-5, 50, 1.5e-4, 1e-5),  # 4.8e-5 / 2.3e-6; 4.0e-5 / 3.6e-6 (falls at 16)
     "swimmer": Tol(6e-6, 7e-6, 50, 2.5e-5, 6e-6),  # 1.9e-6 / 2.2e-6; 7.3e-6 / 2.0e-6
@@ -81,9 +84,13 @@ TOL = {
 TASKS = sorted(TOL)
 
 
-def _rel_err(ours, theirs):
+def _rel_errs(ours, theirs):
     ours, theirs = np.asarray(ours, np.float64), np.asarray(theirs, np.float64)
-    return np.max(np.abs(ours - theirs) / (1.0 + np.abs(theirs)), initial=0.0)
+    return np.abs(ours - theirs) / (1.0 + np.abs(theirs))
+
+
+def _rel_err(ours, theirs):
+    return np.max(_rel_errs(ours, theirs), initial=0.0)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -241,22 +248,26 @@ def _at(tree, t):
 
 
 def resync_errors(name, r: Rollout, **ref_options):
-    """Largest obs and reward errors when each step starts from our exact pre-step state."""
+    """Largest obs and reward errors when each step starts from our exact pre-step state, and
+    where the obs error is largest: (step, observation entry)."""
     ref = _reference(name, **ref_options)
     obs_err = rew_err = 0.0
+    worst = (0, 0)
     steps = r.actions.shape[0]
     for t in range(steps):
         pre = _at(r.pre, t)
         ref.set_pre_state(pre, pre["memory"])
         obs, reward, terminated, memory = ref.step(r.clipped[t])
         out = _at(r.out, t)
-        obs_err = max(obs_err, _rel_err(out["obs"], obs))
+        errs = _rel_errs(out["obs"], obs)
+        if errs.max() > obs_err:
+            obs_err, worst = errs.max(), (t, int(errs.argmax()))
         rew_err = max(rew_err, _rel_err(out["reward"], reward))
         assert bool(out["termination"]) == terminated, f"{name}: termination at step {t}"
         if memory and t + 1 < steps:
             for ours, theirs in zip(_at(r.pre, t + 1)["memory"], memory):
                 assert _rel_err(ours, theirs) < 1e-4, f"{name}: memory after step {t}"
-    return obs_err, rew_err
+    return obs_err, rew_err, worst
 
 
 def free_errors(name, r: Rollout, steps: int, **ref_options):
@@ -281,8 +292,9 @@ def free_errors(name, r: Rollout, steps: int, **ref_options):
 def test_matches_reference_step_by_step(rollout):
     name, r = rollout
     tol = TOL[name]
-    obs_err, rew_err = resync_errors(name, r)
-    assert obs_err <= tol.resync_obs and rew_err <= tol.resync_reward, (name, obs_err, rew_err)
+    obs_err, rew_err, (step, entry) = resync_errors(name, r)
+    assert obs_err <= tol.resync_obs and rew_err <= tol.resync_reward, (
+        f"{name}: obs {obs_err:.2g} (step {step}, entry {entry}), reward {rew_err:.2g}")
 
 
 def test_matches_reference_running_free(rollout):
@@ -392,7 +404,7 @@ def test_float64_definitions_match_reference(name):
     resync_tol, free_steps, free_tol = X64_TOL.get(name, (1e-6, 50, 1e-6))
     with jax.enable_x64(True):
         r = _make_rollout(name, steps=50, **ours)
-    resync = resync_errors(name, r, **theirs)
+    resync = resync_errors(name, r, **theirs)[:2]
     free = free_errors(name, r, free_steps, **theirs)
     assert max(resync) <= resync_tol and max(free) <= free_tol, (name, resync, free)
 
