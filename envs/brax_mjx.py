@@ -71,7 +71,7 @@ class BraxEnv:
             self.env.pipeline_init = functools.partial(kinematic_init, self.env.sys)
         # Brax's `observation_size` runs a reset eagerly, one compiled op at a time: 26 s (Hopper)
         # and 42 s (Humanoid) on a 2-core CPU (not measured on a GPU); the shape alone compiles nothing.
-        self.observation_size = int(jax.eval_shape(self.env.reset, jax.random.PRNGKey(0)).obs.shape[-1])
+        self.observation_size = int(jax.eval_shape(self.env.reset, jax.random.key(0)).obs.shape[-1])
         self.action_size = int(self.env.action_size)
 
     def reset(self, key) -> EnvState:
