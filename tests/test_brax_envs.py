@@ -33,7 +33,7 @@ def test_kinematic_reset_gives_brax_trajectory(name):
     velocities at reset (`xd`, which these tasks do not read) agree to float32 rounding at the
     velocities' scale: the two programs compile the same products differently (Walker2d: 4.7e-10
     apart on 1e-3; Ant on an AMD EPYC: 3.7e-9 apart on 9.7e-4, a relative 3.8e-6, in an array
-    whose largest entry is 0.08), so a tolerance relative to each entry alone is too tight."""
+    whose entries reach 0.08), so a tolerance relative to each entry alone is too tight."""
 
     def rollout(env, keys, actions):
         def one(key, acts):
