@@ -260,8 +260,9 @@ def resync_errors(name, r: Rollout, **ref_options):
         obs, reward, terminated, memory = ref.step(r.clipped[t])
         out = _at(r.out, t)
         errs = _rel_errs(out["obs"], obs)
-        if errs.max() > obs_err:
-            obs_err, worst = errs.max(), (t, int(errs.argmax()))
+        j = int(errs.argmax())
+        if errs[j] > obs_err:
+            obs_err, worst = errs[j], (t, j)
         rew_err = max(rew_err, _rel_err(out["reward"], reward))
         assert bool(out["termination"]) == terminated, f"{name}: termination at step {t}"
         if memory and t + 1 < steps:
