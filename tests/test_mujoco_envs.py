@@ -23,7 +23,9 @@ on one cheap MJX task only, as each compile costs 10-60 s on CPU.
 
 Errors are |ours - theirs| / (1 + |theirs|), elementwise, the largest over the steps. TOL
 holds about 3x the largest error measured here (jax 0.10.2 CPU, mujoco 4.0.1, mujoco-mjx
-3.17.0, Gymnasium 1.4.0); the measured values are in the comments.
+3.17.0, Gymnasium 1.4.0); the measured values are in the comments. On another machine,
+`pytest tests/test_mujoco_envs.py -k reference -rP` prints each task's errors beside its
+tolerances.
 
 `MJX_FLOAT64_TESTS=1` adds a slower check (a second compile per task): the same comparisons
 with MJX in float64, where our definitions must agree with the references to the float32
@@ -54,27 +56,33 @@ class Tol(NamedTuple):
     free_reward: float
 
 
-# Measured maxima, as "resync obs / reward; free obs / reward over the free steps".
+# Measured maxima, as "resync obs / reward; free obs / reward over the free steps". Where the
+# AMD EPYC of 2026-12-18 (mujoco-mjx 4.1.0; `-k reference -rP`, see the docstring) left less
+# than about 2.8x between a figure and its tolerance, the figure is named "EPYC" and the
+# tolerance is now about 3x it.
 TOL = {
     # HalfCheetah's resync maximum depends on the CPU that compiles our float32 step: 1.6e-4 on
     # the machine that measured the rest, 8.5e-4 on an AMD EPYC (mujoco-mjx 4.1.0, 2026-12-18;
     # obs entry 14, the front thigh's angular velocity, at step 184).
     "halfcheetah": Tol(2.5e-3, 5e-5, 10, 3e-4, 3e-5),  # 8.5e-4 / 1.3e-5; 7.3e-5 / 6.7e-6
-    "hopper": Tol(2e-5, 6e-5, 50, 2e-5, 3e-6),  # 5.6e-6 / 1.8e-5; 5.9e-6 / 9.1e-7 (falls at 24)
-    "walker2d": Tol(1.5e-4, 1e-5, 50, 1.5e-4, 1e-5),  # 4.8e-5 / 2.3e-6; 4.0e-5 / 3.6e-6 (falls at 16)
-    "swimmer": Tol(6e-6, 7e-6, 50, 2.5e-5, 6e-6),  # 1.9e-6 / 2.2e-6; 7.3e-6 / 2.0e-6
+    # EPYC: resync reward 2.2e-5, free reward 1.7e-6
+    "hopper": Tol(2e-5, 7e-5, 50, 2e-5, 5e-6),  # 5.6e-6 / 1.8e-5; 5.9e-6 / 9.1e-7 (falls at 24)
+    # EPYC: free reward 4.8e-6
+    "walker2d": Tol(1.5e-4, 1e-5, 50, 1.5e-4, 1.5e-5),  # 4.8e-5 / 2.3e-6; 4.0e-5 / 3.6e-6 (falls at 16)
+    "swimmer": Tol(6e-6, 7e-6, 50, 3e-5, 6e-6),  # 1.9e-6 / 2.2e-6; 7.3e-6 / 2.0e-6; EPYC free obs 9.3e-6
     # Ant: MJX orients the pyramidal friction cone of a capsule-plane contact by a fixed axis
     # when the capsule is steeper than 60 degrees (the lower legs), MuJoCo by the capsule: the
     # contact dynamics differ (see X64_OPTIONS), so one step can differ by O(1) in velocities
     # and contact forces; the first steps, before such contacts, agree closely.
-    "ant": Tol(3.0, 0.15, 5, 1.2e-3, 7e-5),  # 1.48 / 4.9e-2; 3.9e-4 / 2.2e-5
+    "ant": Tol(3.0, 0.3, 5, 1.2e-3, 7e-5),  # 1.48 / 4.9e-2; 3.9e-4 / 2.2e-5; EPYC resync reward 9.1e-2
     # Humanoid: Newton (ours) against PGS (Gymnasium's XML): contact forces (cfrc_ext in obs)
     # differ from the first contact on.
     "humanoid": Tol(1e-2, 3.5e-4, 20, 0.25, 5e-5),  # 3.6e-3 / 1.1e-4; 8.5e-2 / 1.6e-5
     "reacher": Tol(1e-4, 6e-7, 50, 2e-5, 6e-7),  # 3.0e-5 / 1.9e-7; 5.8e-6 / 1.8e-7
     "pusher": Tol(5e-5, 3e-7, 50, 1e-4, 4e-7),  # 1.4e-5 / 9.1e-8; 3.0e-5 / 1.2e-7
     "inverted_pendulum": Tol(2e-4, 1e-6, 50, 1e-6, 1e-6),  # 6.0e-5 / 0; 9.2e-8 / 0 (falls at 3)
-    "inverted_double_pendulum": Tol(4e-5, 1.2e-5, 50, 1.5e-6, 3e-7),  # 1.1e-5 / 3.8e-6; 4.0e-7 / 7.8e-8
+    # EPYC: resync reward 6.0e-6
+    "inverted_double_pendulum": Tol(4e-5, 2e-5, 50, 1.5e-6, 3e-7),  # 1.1e-5 / 3.8e-6; 4.0e-7 / 7.8e-8
     "thrower": Tol(1e-3, 3e-7, 10, 1.3e-3, 2e-4),  # 3.4e-4 / 9.7e-8; 4.2e-4 / 6.4e-5
     # Striker: MJX's box contacts differ from MuJoCo's (3 of the 4 coplanar corners of a box
     # on a plane; box against cylinder), which moves the arm's tip and the free goal body
@@ -294,6 +302,8 @@ def test_matches_reference_step_by_step(rollout):
     name, r = rollout
     tol = TOL[name]
     obs_err, rew_err, (step, entry) = resync_errors(name, r)
+    print(f"{name} resync: obs {obs_err:.2g} (step {step}, entry {entry}; tolerance {tol.resync_obs:.2g}), "
+          f"reward {rew_err:.2g} (tolerance {tol.resync_reward:.2g})")
     assert obs_err <= tol.resync_obs and rew_err <= tol.resync_reward, (
         f"{name}: obs {obs_err:.2g} (step {step}, entry {entry}), reward {rew_err:.2g}")
 
@@ -302,6 +312,8 @@ def test_matches_reference_running_free(rollout):
     name, r = rollout
     tol = TOL[name]
     obs_err, rew_err = free_errors(name, r, tol.free_steps)
+    print(f"{name} free {tol.free_steps} steps: obs {obs_err:.2g} (tolerance {tol.free_obs:.2g}), "
+          f"reward {rew_err:.2g} (tolerance {tol.free_reward:.2g})")
     assert obs_err <= tol.free_obs and rew_err <= tol.free_reward, (name, obs_err, rew_err)
 
 
