@@ -30,14 +30,16 @@ Measured (2-core CPU, jax 0.10.2, defaults: 98,304 env steps, 32 envs × 32 step
 episode, trained 1.05 ± 0.10 m, random 0.036 ± 0.012 m, untrained 0.002 ± 0.001 m (mean ±
 s.e., 32 episodes); paired trained − random 1.02 ± 0.09 m. No goals (the line is 2.1 m away);
 the trained walker falls in 31 of 32 episodes, after 320 steps on average. Stopped by the time
-cap at 73,728 steps on a busier machine, the same run gave trained 0.19 ± 0.05 m. On an AMD
-EPYC (2 cores, 2026-12-18, mujoco-mjx 4.1.0, `--cache-dir off`) the defaults took 6.5 min
-(98,304 steps in 351 s): trained 0.470 ± 0.068 m, random 0.036 ± 0.012 m, untrained
-0.002 ± 0.001 m, paired 0.434 ± 0.071 m; the walker fell in all 32 episodes, after 228 steps
-on average. A second run there gave every number again to the last digit; the two CPUs'
-trainings part by float32 rounding (benchmarks/results/2026-12-18-cpu/).
+cap at 73,728 steps on a busier machine, the same run gave trained 0.19 ± 0.05 m. Those are
+from code 311344c (2026-12-14). On an AMD EPYC (2 cores, 2026-12-18, code 3984751,
+mujoco-mjx 4.1.0, `--cache-dir off`) the defaults took 6.5 min (98,304 steps in 351 s):
+trained 0.470 ± 0.068 m, random 0.036 ± 0.012 m, untrained 0.002 ± 0.001 m, paired
+0.434 ± 0.071 m; the walker fell in all 32 episodes, after 228 steps on average; a second run
+there gave every number but the timings again, to the last digit. Whether the CPU, the code
+since 311344c or the MJX version parts the two trainings is not known
+(benchmarks/results/2026-12-18-cpu/).
 
-`--env soccer_humanoid` (same machine, 2026-12-14, defaults, `--train-seconds 3000`: 98,304
+`--env soccer_humanoid` (the first machine, 2026-12-14, defaults, `--train-seconds 3000`: 98,304
 steps in 2,376 s): the trained humanoid stays up longer (55.7 ± 1.5 steps against random
 24.8 ± 1.3, untrained 32.7 ± 0.1) but never reaches the ball, which starts 0.6 m ahead: ball
 progress 0.000 for every policy. That budget shows nothing about the humanoid's soccer;
