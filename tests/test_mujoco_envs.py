@@ -69,12 +69,14 @@ TOL = {
     "hopper": Tol(2e-5, 7e-5, 50, 2e-5, 5e-6),  # 5.6e-6 / 1.8e-5; 5.9e-6 / 9.1e-7 (falls at 24)
     # EPYC: free reward 4.8e-6
     "walker2d": Tol(1.5e-4, 1e-5, 50, 1.5e-4, 1.5e-5),  # 4.8e-5 / 2.3e-6; 4.0e-5 / 3.6e-6 (falls at 16)
-    "swimmer": Tol(6e-6, 7e-6, 50, 3e-5, 6e-6),  # 1.9e-6 / 2.2e-6; 7.3e-6 / 2.0e-6; EPYC free obs 9.3e-6
+    # EPYC: free obs 9.3e-6
+    "swimmer": Tol(6e-6, 7e-6, 50, 3e-5, 6e-6),  # 1.9e-6 / 2.2e-6; 7.3e-6 / 2.0e-6
     # Ant: MJX orients the pyramidal friction cone of a capsule-plane contact by a fixed axis
     # when the capsule is steeper than 60 degrees (the lower legs), MuJoCo by the capsule: the
     # contact dynamics differ (see X64_OPTIONS), so one step can differ by O(1) in velocities
-    # and contact forces; the first steps, before such contacts, agree closely.
-    "ant": Tol(3.0, 0.3, 5, 1.2e-3, 7e-5),  # 1.48 / 4.9e-2; 3.9e-4 / 2.2e-5; EPYC resync reward 9.1e-2
+    # and contact forces; the first steps, before such contacts, agree closely. EPYC: resync
+    # reward 9.1e-2.
+    "ant": Tol(3.0, 0.3, 5, 1.2e-3, 7e-5),  # 1.48 / 4.9e-2; 3.9e-4 / 2.2e-5
     # Humanoid: Newton (ours) against PGS (Gymnasium's XML): contact forces (cfrc_ext in obs)
     # differ from the first contact on.
     "humanoid": Tol(1e-2, 3.5e-4, 20, 0.25, 5e-5),  # 3.6e-3 / 1.1e-4; 8.5e-2 / 1.6e-5
