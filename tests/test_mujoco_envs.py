@@ -304,19 +304,20 @@ def test_matches_reference_step_by_step(rollout):
     name, r = rollout
     tol = TOL[name]
     obs_err, rew_err, (step, entry) = resync_errors(name, r)
-    print(f"{name} resync: obs {obs_err:.2g} (step {step}, entry {entry}; tolerance {tol.resync_obs:.2g}), "
-          f"reward {rew_err:.2g} (tolerance {tol.resync_reward:.2g})")
-    assert obs_err <= tol.resync_obs and rew_err <= tol.resync_reward, (
-        f"{name}: obs {obs_err:.2g} (step {step}, entry {entry}), reward {rew_err:.2g}")
+    said = (f"{name} resync: obs {obs_err:.2g} (step {step}, entry {entry}; tolerance {tol.resync_obs:.2g}), "
+            f"reward {rew_err:.2g} (tolerance {tol.resync_reward:.2g})")
+    print(said)
+    assert obs_err <= tol.resync_obs and rew_err <= tol.resync_reward, said
 
 
 def test_matches_reference_running_free(rollout):
     name, r = rollout
     tol = TOL[name]
     obs_err, rew_err = free_errors(name, r, tol.free_steps)
-    print(f"{name} free {tol.free_steps} steps: obs {obs_err:.2g} (tolerance {tol.free_obs:.2g}), "
-          f"reward {rew_err:.2g} (tolerance {tol.free_reward:.2g})")
-    assert obs_err <= tol.free_obs and rew_err <= tol.free_reward, (name, obs_err, rew_err)
+    said = (f"{name} free {tol.free_steps} steps: obs {obs_err:.2g} (tolerance {tol.free_obs:.2g}), "
+            f"reward {rew_err:.2g} (tolerance {tol.free_reward:.2g})")
+    print(said)
+    assert obs_err <= tol.free_obs and rew_err <= tol.free_reward, said
 
 
 def test_random_rollout_is_sound(rollout):
