@@ -3,17 +3,12 @@ from __future__ import annotations
 
 import jax
 import numpy as np
-import pytest
 
 from ppo_jax import Config, HParams, make_train, stack
 
 REQUIRED_METRICS = ("env_steps", "episode_return", "policy_loss", "value_loss", "entropy",
                     "approx_kl_k1", "approx_kl_k3", "clip_frac", "explained_variance",
                     "outer_lr", "outer_update_norm")
-
-
-def _assert_trees_equal(a, b):
-    jax.tree.map(np.testing.assert_array_equal, a, b)
 
 
 def test_metrics_have_an_iteration_axis(tiny_trainer, tiny_default):
@@ -39,24 +34,24 @@ def test_outer_lr_metric_follows_the_schedule(tiny_train):
     np.testing.assert_allclose(metrics["outer_lr"], 0.8 * 0.5 ** np.arange(4), rtol=1e-6)
 
 
-def test_same_seed_same_numbers_other_seed_others(tiny_train, tiny_default):
+def test_same_seed_same_numbers_other_seed_others(tiny_train, tiny_default, assert_trees_equal):
     hp, state, metrics = tiny_default
     state2, metrics2 = tiny_train(jax.random.key(0), hp)
-    _assert_trees_equal(state.params, state2.params)
-    _assert_trees_equal(metrics, metrics2)
+    assert_trees_equal(state.params, state2.params)
+    assert_trees_equal(metrics, metrics2)
     _, metrics3 = tiny_train(jax.random.key(1), hp)
     assert not np.array_equal(metrics["policy_loss"], metrics3["policy_loss"])
 
 
-def test_resumed_run_equals_uninterrupted(tiny_trainer, tiny_run, tiny_default):
+def test_resumed_run_equals_uninterrupted(tiny_trainer, tiny_run, tiny_default, assert_trees_equal):
     hp, state, metrics = tiny_default
     start = tiny_trainer.init(jax.random.key(0), hp)
     mid, first = tiny_run(start, hp, 1)
     end, rest = tiny_run(mid, hp, 3)
-    _assert_trees_equal(end.params, state.params)
-    _assert_trees_equal(end.opt_state, state.opt_state)
+    assert_trees_equal(end.params, state.params)
+    assert_trees_equal(end.opt_state, state.opt_state)
     np.testing.assert_array_equal(end.iteration, state.iteration)
-    _assert_trees_equal(jax.tree.map(lambda a, b: np.concatenate([a, b]), first, rest), metrics)
+    assert_trees_equal(jax.tree.map(lambda a, b: np.concatenate([a, b]), first, rest), metrics)
 
 
 # vmap batches matmuls and reductions differently from the single run, so the sweep agrees
