@@ -37,8 +37,8 @@ trained 0.470 ± 0.068 m, random 0.036 ± 0.012 m, untrained 0.002 ± 0.001 m, p
 0.434 ± 0.071 m; the walker fell in all 32 episodes, after 228 steps on average; a second run
 there gave every number but the timings again, to the last digit. Code 311344c itself on the
 EPYC gave trained 0.480 ± 0.057 m (paired 0.444 ± 0.059 m), so the code since is not what
-parts the two machines; the CPU or the first machine's mujoco-mjx (not recorded) is, untested
-(benchmarks/results/2026-12-18-cpu/).
+parts the two machines; the CPU or the first machine's mujoco-mjx (not recorded) is left, and
+neither was tested (benchmarks/results/2026-12-18-cpu/).
 
 `--env soccer_humanoid` (the first machine, 2026-12-14, defaults, `--train-seconds 3000`: 98,304
 steps in 2,376 s): the trained humanoid stays up longer (55.7 ± 1.5 steps against random
