@@ -7,8 +7,9 @@ Prints the size (lines of StableHLO text) of the task's step, of its reset, of
 reset), of `init` and `run` at Brax's Ant config from `throughput.py` (--envs envs,
 4 minibatches), and for the `brax_*` tasks that reset by kinematics only, of Brax's own reset.
 Then times, each in a fresh Python process and alternating, lowering and compiling `run` as
-it is (`with`), with the draw by Brax's full `mjx.forward` (`forward`, the library before
-f422ed0; the same as `with` for other tasks), and with `refresh` replaced by the identity
+it is (`with`), with every reset by the full forward pass (`forward`: Brax's `mjx.forward`
+for the `brax_*` tasks, the library before f422ed0; Gymnasium's mj_forward for ppo_jax's MJX
+tasks, whose `reset_pass` it overrides), and with `refresh` replaced by the identity
 (`without`: every episode would restart from the start drawn at init, as Brax's
 AutoResetWrapper does; not a mode of the library, only a measure of what the draw costs).
 
@@ -67,12 +68,19 @@ def one(mode: str, env: str, num_envs: int) -> float:
     import jax
 
     import envs.brax_mjx
+    import envs.mujoco_base
     import envs.wrappers
 
     if mode == "without":
         envs.wrappers.EpisodeWrapper.refresh = lambda self, state: state
     if mode == "forward":
         envs.brax_mjx.KINEMATIC_RESET = ()
+        init = envs.mujoco_base.MjxTask.__init__
+
+        def forward_init(self, *args, **kwargs):
+            init(self, *args, **kwargs)
+            self.reset_pass = "forward"
+        envs.mujoco_base.MjxTask.__init__ = forward_init
     trainer, hp, state = _trainer(env, num_envs)
     t = time.perf_counter()
     jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2).compile()
@@ -80,7 +88,7 @@ def one(mode: str, env: str, num_envs: int) -> float:
 
 
 def describe(mode: str, seconds: float) -> str:
-    what = {"with": "the start draw as it is", "forward": "the draw by Brax's full mjx.forward",
+    what = {"with": "the start draw as it is", "forward": "every reset by the full forward pass",
             "without": "no start draw"}[mode]
     return f"{mode:8s} {what}: lower + compile run {seconds:.1f} s"
 

@@ -32,7 +32,7 @@ class _Locomotion(MjxTask):
     skipped_qpos = 1  # leading qpos entries left out of the observation
     qvel_clip: float | None = None
     has_contact_cost = False
-    reset_needs_forward = False  # True where obs or x_position reads derived quantities (Ant, Humanoid)
+    reset_pass = "none"  # "forward" where obs or x_position reads derived quantities (Ant, Humanoid)
 
     def x_position(self, data):
         """The position whose velocity along x is rewarded: qpos[0] by default."""
@@ -172,7 +172,8 @@ class Ant(_Locomotion):
     ctrl_cost_weight, healthy_reward, terminate_when_unhealthy = 0.5, 1.0, True
     contact_cost_weight, contact_force_range, healthy_z_range = 5e-4, (-1.0, 1.0), (0.2, 1.0)
     reset_noise_scale, qvel_noise, skipped_qpos = 0.1, "normal", 2
-    needs_cfrc_ext = has_contact_cost = reset_needs_forward = True
+    needs_cfrc_ext = has_contact_cost = True
+    reset_pass = "forward"  # the observation holds contact forces
 
     def x_position(self, data):
         return data.xpos[1, 0]  # main_body=1, the torso
@@ -211,7 +212,8 @@ class Humanoid(_Locomotion):
     forward_reward_weight, ctrl_cost_weight, healthy_reward = 1.25, 0.1, 5.0
     contact_cost_weight, contact_cost_max, healthy_z_range = 5e-7, 10.0, (1.0, 2.0)
     terminate_when_unhealthy, reset_noise_scale, skipped_qpos = True, 1e-2, 2
-    needs_cfrc_ext = has_contact_cost = reset_needs_forward = True
+    needs_cfrc_ext = has_contact_cost = True
+    reset_pass = "forward"  # the observation holds contact forces
 
     def x_position(self, data):
         mass = self.model.body_mass  # mass centre, as Gymnasium's mass_center()

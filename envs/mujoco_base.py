@@ -66,6 +66,7 @@ def load_model(xml: str, **options) -> mujoco.MjModel:
 
 
 LINESEARCH = ("while", "scan")  # the first is the default
+RESET_PASSES = ("forward", "kinematics", "none")
 
 
 def _until_done(cond_fun, body_fun, init_val, max_iter):
@@ -129,11 +130,12 @@ class MjxTask:
     Class constants: `observation_size`, `xml` (file in `envs/assets`), `frame_skip`,
     `max_episode_steps`, `options` (mjOption overrides MJX needs: a documented deviation),
     `needs_cfrc_ext` (run rne_postconstraint after each step, as Gymnasium's
-    `_step_mujoco_simulation` does), `reset_needs_forward` (False where the reset's observation
-    and the first step's reward read only qpos and qvel: the reset then skips mj_forward, see
-    `set_state`). Keyword arguments of the constructor override further
-    mjOption fields (e.g. the solver's `iterations`, for speed); the task is then no longer
-    Gymnasium's. `linesearch`: "while" (default) stops MJX's Newton line search once it has
+    `_step_mujoco_simulation` does), `reset_pass` (what a reset computes beyond qpos and qvel,
+    one of `RESET_PASSES`: "forward", Gymnasium's mj_forward; "kinematics", body and geom poses
+    only, where the reset's observation and the first step's reward read no more than those;
+    "none", where they read only qpos and qvel; see `set_state`). Keyword arguments of the
+    constructor override further mjOption fields (e.g. the solver's `iterations`, for speed);
+    the task is then no longer Gymnasium's. `linesearch`: "while" (default) stops MJX's Newton line search once it has
     converged, "scan" runs MJX's own fixed-length version; the physics is the same
     (`_until_done`), "while" is about twice as fast on a CPU.
     """
@@ -144,12 +146,14 @@ class MjxTask:
     max_episode_steps: int = 1000
     options: dict = {}
     needs_cfrc_ext: bool = False
-    reset_needs_forward: bool = True
+    reset_pass: str = "forward"
     discrete = False
 
     def __init__(self, linesearch: str = LINESEARCH[0], **options):
         if linesearch not in LINESEARCH:
             raise ValueError(f"linesearch={linesearch!r}; choose from {', '.join(LINESEARCH)}")
+        if self.reset_pass not in RESET_PASSES:
+            raise ValueError(f"{type(self).__name__}.reset_pass={self.reset_pass!r}; choose from {', '.join(RESET_PASSES)}")
         self.linesearch = linesearch
         self.mj_model = load_model(self.xml, **{**self.options, **options})
         self.model = mjx.put_model(self.mj_model)
@@ -169,19 +173,23 @@ class MjxTask:
         return body
 
     def set_state(self, qpos, qvel) -> mjx.Data:
-        """A reset's fresh data at (qpos, qvel), propagated by mj_forward if `reset_needs_forward`.
+        """A reset's fresh data at (qpos, qvel), propagated as `reset_pass` says.
 
-        Without it the derived quantities (xpos, contacts, ...) stay at zero: enough
-        where nothing reads them before the next `simulate`, since `mjx.step` begins with
-        the same forward pass and no quantity it reads is one that forward writes (a test
-        checks that the steps after are bitwise the same). A reset is then a few random
-        numbers instead of a physics pass, which the training program holds once per rollout
-        (the draw of each env's next start), so it compiles faster.
+        mj_forward ("forward") fills every derived quantity; `mjx.kinematics` ("kinematics")
+        only the poses of bodies, geoms and sites; with "none" they all stay at zero. The
+        shorter passes suffice where nothing else is read before the next `simulate`, since
+        `mjx.step` begins with the same forward pass and no quantity it reads is one that
+        forward writes (tests check that the steps after are bitwise the same). A reset is
+        then a few random numbers, or a chain of body transforms, instead of a physics pass
+        with collisions and the constraint solver, which the training program holds once per
+        rollout (the draw of each env's next start), so it compiles faster.
         """
         data = mjx.make_data(self.model)
         data = data.replace(qpos=jnp.asarray(qpos, data.qpos.dtype), qvel=jnp.asarray(qvel, data.qvel.dtype))
-        if not self.reset_needs_forward:
+        if self.reset_pass == "none":
             return data
+        if self.reset_pass == "kinematics":
+            return mjx.kinematics(self.model, data)
         with _linesearch(self.linesearch):
             return mjx.forward(self.model, data)
 

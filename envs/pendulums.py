@@ -21,7 +21,7 @@ class InvertedPendulum(MjxTask):
     """
 
     observation_size, xml, frame_skip = 4, "inverted_pendulum.xml", 2
-    reset_noise_scale, reset_needs_forward = 0.01, False  # the observation is qpos and qvel
+    reset_noise_scale, reset_pass = 0.01, "none"  # the observation is qpos and qvel
 
     def observe(self, data):
         return jnp.concatenate([data.qpos, data.qvel])

@@ -137,7 +137,7 @@ class _Soccer:
 
     default_config: SoccerConfig
     torso = "torso"
-    reset_needs_forward = True  # the observation reads the torso's xpos (goal − torso)
+    reset_pass = "kinematics"  # the observation and proximity term read the torso's xpos
 
     def __init__(self, config: SoccerConfig | None = None, linesearch: str = LINESEARCH[0], **options):
         self.config = cfg = config or self.default_config
@@ -242,3 +242,4 @@ class SoccerHumanoid(_Soccer, Humanoid):
     """
 
     observation_size, default_config = 348 + EXTRA_OBS, HUMANOID  # Humanoid-v5's 348
+    reset_pass = "forward"  # Humanoid-v5's observation holds cinert, cvel, actuator and contact forces

@@ -467,6 +467,13 @@ def test_early_exit_line_search_is_mjx_scan_exactly():
     np.testing.assert_array_equal(out["while"][1], out["scan"][1])
 
 
+def test_an_unknown_reset_pass_is_refused():
+    class Typo(type(envs.make("halfcheetah").env)):
+        reset_pass = "kinematic"
+    with pytest.raises(ValueError, match="Typo.reset_pass='kinematic'; choose from forward, kinematics, none"):
+        Typo()
+
+
 def test_reset_without_forward_pass_steps_the_same():
     """The locomotion tasks whose reset observation needs only qpos and qvel skip mj_forward at
     reset (a smaller program to compile): the first step's `mjx.step` begins with that forward
@@ -477,8 +484,8 @@ def test_reset_without_forward_pass_steps_the_same():
     out = {}
     for keep in (False, True):
         task = envs.make("halfcheetah").env
-        assert task.reset_needs_forward is False
-        task.reset_needs_forward = keep
+        assert task.reset_pass == "none"
+        task.reset_pass = "forward" if keep else "none"
 
         @jax.jit
         def run(keys, actions):

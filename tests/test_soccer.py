@@ -14,6 +14,7 @@ from mujoco import mjx
 
 import envs
 from envs import soccer
+from envs.wrappers import NEXT_START
 
 T = 100
 
@@ -23,8 +24,7 @@ def walker():
     return envs.make("soccer_walker2d")
 
 
-@pytest.fixture(scope="module")
-def play(walker):
+def _player(walker):
     """jit(keys [B], ball_qpos [B, 3] or NaN rows (keep), ball_qvel [B, 3], actions [T, B, 6])
     -> (first EnvState [B], per-step obs, reward, termination, truncation, info [T, B, ...])."""
     task = walker.env
@@ -48,8 +48,7 @@ def play(walker):
     return run
 
 
-@pytest.fixture(scope="module")
-def rollout(walker, play):
+def _play(walker):
     """3 envs for T steps: 0 a shot into the goal, 1 zero actions, 2 random actions."""
     cfg = walker.env.config
     nan = np.full(3, np.nan)
@@ -58,8 +57,14 @@ def rollout(walker, play):
     actions = np.zeros((T, 3, walker.action_size), np.float32)
     actions[:, 2] = np.random.default_rng(0).uniform(-1, 1, (T, walker.action_size))
     keys = jax.random.split(jax.random.key(0), 3)
-    first, steps = play(keys, jnp.asarray(ball_qpos, jnp.float32), jnp.asarray(ball_qvel, jnp.float32), actions)
+    first, steps = _player(walker)(keys, jnp.asarray(ball_qpos, jnp.float32),
+                                   jnp.asarray(ball_qvel, jnp.float32), actions)
     return jax.device_get(first), jax.device_get(steps)
+
+
+@pytest.fixture(scope="module")
+def rollout(walker):
+    return _play(walker)
 
 
 def _data(task, ball, torso=(0.0, 0.0, 1.25), joint_qvel=None):
@@ -140,3 +145,30 @@ def test_random_rollout_is_finite(rollout):
     assert not np.any((term > 0) & (trunc > 0))
     assert term[:, 2].sum() >= 1, "random actions make the walker fall within 100 steps"
     assert np.abs(obs[:, :, 18]).max() < 1e-6, "the walker's ball stays in the x-z plane (measured 3.5e-9)"
+
+
+def test_reset_by_kinematics_steps_as_with_the_forward_pass(walker, rollout):
+    """soccer_walker2d's reset computes body poses only (`reset_pass = "kinematics"`: the
+    observation's goal − torso and the proximity term read the torso's xpos, nothing else
+    derived), where Gymnasium's reset runs the whole mj_forward. The module's rollout with that
+    forward pass instead: bitwise the same first state's obs and the same T steps after
+    (the next episodes' starts carried in the info compared by their obs, qpos, qvel and info:
+    the rest of their physics data is what the two passes fill differently)."""
+    assert walker.env.reset_pass == "kinematics" and envs.make("soccer_humanoid").env.reset_pass == "forward"
+    full = envs.make("soccer_walker2d")
+    full.env.reset_pass = "forward"
+    first, steps = rollout
+    first_full, steps_full = _play(full)
+    d, d_full = first.inner.data, first_full.inner.data
+    assert np.all(d.cvel == 0) and np.any(d_full.cvel != 0)  # the forward pass ran in one only
+    np.testing.assert_array_equal(d.xpos, d_full.xpos)
+    np.testing.assert_array_equal(first.obs, first_full.obs)
+    def shown(info):
+        start = info[NEXT_START]
+        return {**info, NEXT_START: (start["obs"], start["inner"].data.qpos, start["inner"].data.qvel, start["info"])}
+
+    ours = (shown(first.info), steps[:4], shown(steps[4]))
+    kept = (shown(first_full.info), steps_full[:4], shown(steps_full[4]))
+    assert len(jax.tree.leaves(ours)) == len(jax.tree.leaves(kept)) > 20
+    for a, b in zip(jax.tree.leaves(ours), jax.tree.leaves(kept)):
+        np.testing.assert_array_equal(a, b)
