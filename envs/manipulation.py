@@ -32,6 +32,7 @@ class Reacher(MjxTask):
 
     observation_size, xml, frame_skip, max_episode_steps = 10, "reacher.xml", 2, 50
     reward_dist_weight, reward_control_weight = 1.0, 1.0
+    reset_pass = "kinematics"  # the observation reads body positions, nothing else derived
 
     def __init__(self, **options):
         super().__init__(**options)
@@ -66,6 +67,7 @@ class _Arm7(MjxTask):
     named in `tracked` (the arm's tip, the object, the goal), which are set as attributes."""
 
     tracked: tuple[str, str, str]
+    reset_pass = "kinematics"  # the observation and the rewards read body positions, nothing else derived
 
     def __init__(self, **options):
         super().__init__(**options)

@@ -474,18 +474,21 @@ def test_an_unknown_reset_pass_is_refused():
         Typo()
 
 
-def test_reset_without_forward_pass_steps_the_same():
-    """The locomotion tasks whose reset observation needs only qpos and qvel skip mj_forward at
-    reset (a smaller program to compile): the first step's `mjx.step` begins with that forward
-    pass anyway. HalfCheetah (the cheapest compile here) vmapped over 4 envs, 30 steps, against
-    the same task with the forward pass kept: bitwise the same obs, rewards and states."""
+@pytest.mark.parametrize("name, short", [("halfcheetah", "none"), ("reacher", "kinematics")])
+def test_a_shorter_reset_pass_steps_the_same(name, short):
+    """Tasks whose reset observation and first reward need only qpos and qvel (`reset_pass`
+    "none": the locomotion tasks but Ant and Humanoid) or body poses too ("kinematics": the arm
+    tasks) skip mj_forward, or all of it but the kinematics, at reset (a smaller program to
+    compile): the first step's `mjx.step` begins with that forward pass anyway. HalfCheetah and
+    Reacher (the cheapest compiles of each kind) vmapped over 4 envs, 30 steps, against the
+    same task with the forward pass: bitwise the same reset obs, then obs, rewards and states."""
     num_envs, steps = 4, 30
-    actions = np.random.default_rng(3).uniform(-1, 1, (steps, num_envs, 6)).astype(np.float32)
     out = {}
-    for keep in (False, True):
-        task = envs.make("halfcheetah").env
-        assert task.reset_pass == "none"
-        task.reset_pass = "forward" if keep else "none"
+    for reset_pass in (short, "forward"):
+        task = envs.make(name).env
+        assert task.reset_pass == short
+        task.reset_pass = reset_pass
+        actions = np.random.default_rng(3).uniform(-1, 1, (steps, num_envs, task.action_size)).astype(np.float32)
 
         @jax.jit
         def run(keys, actions):
@@ -493,11 +496,16 @@ def test_reset_without_forward_pass_steps_the_same():
                 s = jax.vmap(task.step)(s, a)
                 return s, (s.obs, s.reward, s.inner.data.qpos, s.inner.data.qvel, s.inner.data._impl.ncon)
             first = jax.vmap(task.reset)(keys)
-            return first.obs, first.inner.data.xpos, jax.lax.scan(one, first, actions)[1]
+            return first.obs, first.inner.data.xpos, first.inner.data.cvel, jax.lax.scan(one, first, actions)[1]
 
-        out[keep] = jax.device_get(run(jax.random.split(jax.random.key(1), num_envs), actions))
-    assert np.all(out[False][1] == 0) and np.any(out[True][1] != 0)  # the forward pass did run in one
-    assert np.max(out[True][2][4]) > 0  # the floor was touched
-    np.testing.assert_array_equal(out[False][0], out[True][0])
-    for ours, kept in zip(out[False][2], out[True][2]):
+        out[reset_pass] = jax.device_get(run(jax.random.split(jax.random.key(1), num_envs), actions))
+    (obs, xpos, cvel, after), (obs_full, xpos_full, cvel_full, after_full) = out[short], out["forward"]
+    assert np.all(cvel == 0) and np.any(cvel_full != 0)  # the forward pass ran in one only
+    if short == "none":
+        assert np.all(xpos == 0) and np.any(xpos_full != 0)
+        assert np.max(after_full[4]) > 0  # HalfCheetah touched the floor
+    else:
+        np.testing.assert_array_equal(xpos, xpos_full)
+    np.testing.assert_array_equal(obs, obs_full)
+    for ours, kept in zip(after, after_full):
         np.testing.assert_array_equal(ours, kept)
