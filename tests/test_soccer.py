@@ -1,8 +1,9 @@
 """The soccer tasks: observation layout, the reward terms by hand, goal termination, rollouts.
 
 MJX compiles cost tens of seconds on a CPU, so one program is compiled for the module (reset
-3 envs, optionally put the ball somewhere, then T steps of given actions); the reward terms are
-checked on hand-made `mjx.Data` without any physics.
+3 envs, optionally put the ball somewhere, then T steps of given actions), and once more with
+the forward pass at reset for the test of the kinematic reset; the reward terms are checked on
+hand-made `mjx.Data` without any physics.
 """
 from __future__ import annotations
 
