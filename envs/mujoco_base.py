@@ -135,9 +135,9 @@ class MjxTask:
     only, where the reset's observation and the first step's reward read no more than those;
     "none", where they read only qpos and qvel; see `set_state`). Keyword arguments of the
     constructor override further mjOption fields (e.g. the solver's `iterations`, for speed);
-    the task is then no longer Gymnasium's. `linesearch`: "while" (default) stops MJX's Newton line search once it has
-    converged, "scan" runs MJX's own fixed-length version; the physics is the same
-    (`_until_done`), "while" is about twice as fast on a CPU.
+    the task is then no longer Gymnasium's. `linesearch`: "while" (default) stops MJX's Newton
+    line search once it has converged, "scan" runs MJX's own fixed-length version; the physics
+    is the same (`_until_done`), "while" is about twice as fast on a CPU.
     """
 
     observation_size: int

@@ -468,7 +468,7 @@ def test_early_exit_line_search_is_mjx_scan_exactly():
 
 
 def test_an_unknown_reset_pass_is_refused():
-    class Typo(type(envs.make("halfcheetah").env)):
+    class Typo(envs.locomotion.HalfCheetah):
         reset_pass = "kinematic"
     with pytest.raises(ValueError, match="Typo.reset_pass='kinematic'; choose from forward, kinematics, none"):
         Typo()

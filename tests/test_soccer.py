@@ -155,7 +155,7 @@ def test_reset_by_kinematics_steps_as_with_the_forward_pass(walker, rollout):
     forward pass instead: bitwise the same first state's obs and the same T steps after
     (the next episodes' starts carried in the info compared by their obs, qpos, qvel and info:
     the rest of their physics data is what the two passes fill differently)."""
-    assert walker.env.reset_pass == "kinematics" and envs.make("soccer_humanoid").env.reset_pass == "forward"
+    assert walker.env.reset_pass == "kinematics" and soccer.SoccerHumanoid.reset_pass == "forward"
     full = envs.make("soccer_walker2d")
     full.env.reset_pass = "forward"
     first, steps = rollout
