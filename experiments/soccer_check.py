@@ -13,17 +13,19 @@ the mean decrease of the ball-to-goal distance over an episode (d_start − d_en
 before training) have passed, whichever comes first; the steps actually trained are reported.
 Written to --out (default runs/soccer_check): training.json and policy/ (params and
 observation statistics, `ppo_jax.checkpoint`) and train_state/ (the TrainState but its env
-states, which hold every env's MJX data and are nearly all of it at GPU sizes) when training
-ends, result.json and result.md after the evaluation. `--evaluate-only` evaluates the policy
-already in --out (a GPU run's, say, on the CPU) without training. `--resume` trains it on from
-train_state/ (env, sizes and seed from training.json; to its --env-steps, or to a larger one
-given) for another --train-seconds, so that short device windows add up; a resumed piece
-starts every env from a fresh reset, so it goes on from the policy, optimizer and normalizer
-state of the run, not from its episodes in progress. The three are written one after another
-(policy/, train_state/, training.json), each atomically; a run cut off between the last two is
-found by --resume (train_state/ ahead of training.json), which warns before compiling and
-goes on from train_state/ (a smaller --env-steps than the state's is refused), and each resumed
-piece in training.json's `pieces` says where it started.
+states, which hold every env's MJX data and are nearly all of it at GPU sizes) every
+--save-every seconds of training and when it ends, so that a run killed mid-training (a device
+window's time limit, say) keeps what it last wrote; result.json and result.md after the
+evaluation. `--evaluate-only` evaluates the policy already in --out (a GPU run's, say, on the
+CPU) without training. `--resume` trains it on from train_state/ (env, sizes and seed from
+training.json; to its --env-steps, or to a larger one given) for another --train-seconds, so
+that short device windows add up; a resumed piece starts every env from a fresh reset, so it
+goes on from the policy, optimizer and normalizer state of the run, not from its episodes in
+progress. The three are written one after another (policy/, train_state/, training.json), each
+atomically; a run cut off between the last two is found by --resume (train_state/ ahead of
+training.json), which warns before compiling and goes on from train_state/ (a smaller
+--env-steps than the state's is refused), and each resumed piece in training.json's `pieces`
+says where it started.
 
 Measured (2-core CPU, jax 0.10.2, defaults: 98,304 env steps, 32 envs × 32 steps, seed 0;
 12.5 min in all, 10.3 of them training with compiles): ball brought nearer the goal per
@@ -82,6 +84,10 @@ def _parse(argv):
     p.add_argument("--num-envs", type=int, default=32)
     p.add_argument("--num-steps", type=int, default=32)
     p.add_argument("--chunk", type=int, default=8, help="iterations per compiled chunk (default 8)")
+    p.add_argument("--save-every", type=float, default=60.0, metavar="SECONDS",
+                   help="write policy/, train_state/ and training.json after the first chunk that ends this "
+                        "long after the last write, and when training ends, so that a killed run keeps "
+                        "what it had written (--resume goes on from it; default 60, 0: after every chunk)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="default runs/soccer_check (runs/soccer_check_humanoid)")
     p.add_argument("--cache-dir", default=None, metavar="DIR",
@@ -98,7 +104,7 @@ def _parse(argv):
     if args.resume and args.evaluate_only:
         p.error("--resume and --evaluate-only: choose one")
     for flag, value, least in (("--episodes", args.episodes, 2), ("--chunk", args.chunk, 1),
-                               ("--train-seconds", args.train_seconds, 0)):
+                               ("--train-seconds", args.train_seconds, 0), ("--save-every", args.save_every, 0)):
         if value < least:  # --episodes: two at least, for a standard error
             p.error(f"{flag} {value}: must be at least {least}")
     return args
@@ -184,7 +190,8 @@ def _load(folder, initial, fields):
 
 
 def _train(args, config, hp, trainer, state, t0, out, before=None):
-    """Train to --env-steps or --train-seconds; write the policy and training.json to `out`.
+    """Train to --env-steps or --train-seconds; write the policy, the state and training.json
+    to `out` every --save-every seconds and at the end.
 
     before: the training.json of the run being resumed (its log and seconds go on).
     """
@@ -193,6 +200,12 @@ def _train(args, config, hp, trainer, state, t0, out, before=None):
     steps = lambda iters: iters * config.batch_size
     log = list(before["training_log"]) if before else []
     seconds_before = before["train_seconds"] if before else 0.0
+
+    def write():  # the state and log as they are now
+        return _write_progress(args, config, state, out, before, log, steps(done_iters), steps(start_iters),
+                               seconds_before, t0)
+
+    saved_iters, saved_at = None, time.perf_counter()
     while done_iters < config.num_iterations and time.perf_counter() - t0 < args.train_seconds:
         n = min(args.chunk, config.num_iterations - done_iters)
         state, metrics = run(state, hp, n)
@@ -203,12 +216,23 @@ def _train(args, config, hp, trainer, state, t0, out, before=None):
                  seconds=round(seconds_before + time.perf_counter() - t0, 1))
         log.append(m)
         print(json.dumps(m), flush=True)
-    # so that a killed evaluation, or one on another machine, can go on with --evaluate-only,
-    # and a later window with --resume
+        if time.perf_counter() - saved_at >= args.save_every:
+            training, saved_iters, saved_at = write(), done_iters, time.perf_counter()
+    if saved_iters != done_iters:
+        training = write()
+    return state, training
+
+
+def _write_progress(args, config, state, out, before, log, env_steps, start_steps, seconds_before, t0) -> dict:
+    """policy/, train_state/ and training.json for the state at `env_steps`; returns training.json's dict.
+
+    Each is written atomically, in this order, so that a killed evaluation, or one on another
+    machine, can go on with --evaluate-only, and a later window with --resume.
+    """
     _save(out, "policy", state, POLICY_FIELDS)
     _save(out, "train_state", state, RESUME_FIELDS)
-    piece = {"env_steps_trained": steps(done_iters),
-             **({"resumed_from_env_steps": steps(start_iters)} if before else {}),
+    piece = {"env_steps_trained": env_steps,
+             **({"resumed_from_env_steps": start_steps} if before else {}),
              "train_seconds": round(time.perf_counter() - t0, 1), "machine": _machine()}
     training = {
         "env": args.env, "env_steps": args.env_steps, "seed": args.seed,
@@ -220,7 +244,7 @@ def _train(args, config, hp, trainer, state, t0, out, before=None):
         "versions": library_versions(), "training_log": log,
         "pieces": [*(before.get("pieces", []) if before else []), piece]}
     write_atomic(out / "training.json", json.dumps(training, indent=2))
-    return state, training
+    return training
 
 
 def _machine() -> str:

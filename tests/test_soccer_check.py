@@ -1,7 +1,8 @@
 """`python -m experiments.soccer_check` end to end at a toy size: the files it writes, an
 evaluation of the saved policy (`--evaluate-only`) equal to the one made right after training,
-`--resume` (a normal one and one after a cut-off run); and, without compiling, what each mode
-reads from training.json and what train_state/ carries over."""
+`--resume` (after a run killed mid-training, and after one cut off between two of its writes);
+and, without compiling, what each mode reads from training.json and what train_state/ carries
+over."""
 import json
 
 import jax
@@ -19,8 +20,23 @@ TINY = ["--num-envs", "4", "--num-steps", "4", "--env-steps", "32", "--episodes"
 
 
 # at this size no episode ends within a chunk: its log line is NaN, with no numpy warning
+class _Killed(Exception):
+    pass
+
+
+def _killed_at_second_call(fn):
+    calls = []
+
+    def wrapped(*args, **kwargs):
+        calls.append(None)
+        if len(calls) == 2:
+            raise _Killed
+        return fn(*args, **kwargs)
+    return wrapped
+
+
 @pytest.mark.filterwarnings("error::RuntimeWarning")
-def test_train_then_evaluate_the_saved_policy(tmp_path, capsys):
+def test_train_then_evaluate_the_saved_policy(tmp_path, capsys, monkeypatch):
     # one training program is compiled in all: the first run is stopped by --train-seconds 0
     # before its first chunk, so that --resume trains on with the same Config (32 steps; a
     # larger --env-steps would be another program, checked without compiling below)
@@ -45,17 +61,29 @@ def test_train_then_evaluate_the_saved_policy(tmp_path, capsys):
     assert again["policies"] == first["policies"]  # same policy, same starts, same device
     assert "evaluated on" not in (out / "result.md").read_text()  # same machine: said once
 
-    # --resume trains on from train_state/ to the run's --env-steps: two chunks, two log lines
+    # --resume trains on from train_state/, writing it after every chunk (--save-every 0); killed
+    # during its second chunk (here: as it begins that chunk's write), the run keeps the first
+    with monkeypatch.context() as m:
+        m.setattr(soccer_check, "_write_progress", _killed_at_second_call(soccer_check._write_progress))
+        with pytest.raises(_Killed):
+            soccer_check.main(["--resume", "--episodes", "2", "--chunk", "1", "--save-every", "0", "--out", str(out)])
+    killed = json.loads((out / "training.json").read_text())
+    assert killed["env_steps_trained"] == 16 and [m["env_steps"] for m in killed["training_log"]] == [16]
+    assert [(p["env_steps_trained"], p.get("resumed_from_env_steps")) for p in killed["pieces"]] == [(0, None), (16, 0)]
+    assert int(checkpoint.read(out / "train_state")["iteration"]) == 1
+
+    # and the next --resume goes on from it to the run's --env-steps: one chunk, one more log line
     soccer_check.main(["--resume", "--episodes", "2", "--chunk", "1", "--out", str(out)])
     resumed = json.loads((out / "training.json").read_text())
     assert resumed["env_steps_trained"] == 32 and resumed["env_steps"] == 32
     assert [m["env_steps"] for m in resumed["training_log"]] == [16, 32]
-    assert [(p["env_steps_trained"], p.get("resumed_from_env_steps")) for p in resumed["pieces"]] == [(0, None), (32, 0)]
+    assert [(p["env_steps_trained"], p.get("resumed_from_env_steps")) for p in resumed["pieces"]] == [
+        (0, None), (16, 0), (32, 16)]
     with ocp.StandardCheckpointer() as ckpt:  # read back by orbax alone, without a target tree
         kept = ckpt.restore((out / "train_state").absolute())
     counts = [int(leaf) for path, leaf in jax.tree_util.tree_flatten_with_path(kept["opt_state"])[0]
               if getattr(path[-1], "key", None) == "count"]
-    # Adam's steps: 2 iterations x 10 epochs x 4 minibatches
+    # Adam's steps: 2 iterations x 10 epochs x 4 minibatches, over the two pieces
     assert counts and set(counts) == {80} and int(kept["iteration"]) == 2
     assert "env_state" not in kept
     trained = json.loads((out / "result.json").read_text())["policies"]["trained"]
@@ -90,10 +118,11 @@ def test_evaluate_only_and_resume_refuse_bad_input(tmp_path, capsys):
     with pytest.raises(SystemExit):  # argparse's usage error, before anything is read
         soccer_check.main(["--resume", "--evaluate-only", "--out", str(tmp_path)])
     assert "--resume and --evaluate-only: choose one" in capsys.readouterr().err
-    for flag, value in (("--episodes", "1"), ("--chunk", "0"), ("--train-seconds", "-1")):
+    for flag, value in (("--episodes", "1"), ("--chunk", "0"), ("--train-seconds", "-1"), ("--save-every", "-5")):
         with pytest.raises(SystemExit):
             soccer_check.main([flag, value, "--out", str(tmp_path)])
-        assert f"{flag} {float(value) if flag == '--train-seconds' else value}: must be at least" in capsys.readouterr().err
+        shown = float(value) if flag in ("--train-seconds", "--save-every") else value
+        assert f"{flag} {shown}: must be at least" in capsys.readouterr().err
 
 
 def test_resume_and_evaluate_only_take_the_run_from_training_json(tmp_path, capsys):
