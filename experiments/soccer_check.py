@@ -177,7 +177,10 @@ def _setup(env, num_envs, num_steps, env_steps, seed):
 
 
 def _save(out, name, state, fields):
-    """These fields of `state` to folder out/name, through a temporary one (a crash leaves the old)."""
+    """These fields of `state` to folder out/name, through a temporary one (a crash leaves the old,
+    and the temporary one, which the next save removes)."""
+    for stale in out.glob(f"{name}.tmp-*"):
+        shutil.rmtree(stale, ignore_errors=True)
     tmp = out / f"{name}.tmp-{os.getpid()}"
     checkpoint.save(tmp, {f: getattr(state, f) for f in fields})
     shutil.rmtree(out / name, ignore_errors=True)
