@@ -19,7 +19,6 @@ RUN = {"env": "soccer_humanoid", "seed": 3, "env_steps": 64, "env_steps_trained"
 TINY = ["--num-envs", "4", "--num-steps", "4", "--env-steps", "32", "--episodes", "2", "--chunk", "1"]
 
 
-# at this size no episode ends within a chunk: its log line is NaN, with no numpy warning
 class _Killed(Exception):
     pass
 
@@ -35,11 +34,13 @@ def _killed_at_second_call(fn):
     return wrapped
 
 
+# at this size no episode ends within a chunk: its log line is NaN, with no numpy warning
 @pytest.mark.filterwarnings("error::RuntimeWarning")
 def test_train_then_evaluate_the_saved_policy(tmp_path, capsys, monkeypatch):
-    # one training program is compiled in all: the first run is stopped by --train-seconds 0
-    # before its first chunk, so that --resume trains on with the same Config (32 steps; a
-    # larger --env-steps would be another program, checked without compiling below)
+    # one training program in all (compiled once, then loaded from the session's compile
+    # cache): the first run is stopped by --train-seconds 0 before its first chunk, so that
+    # --resume trains on with the same Config (32 steps; a larger --env-steps would be another
+    # program, checked without compiling below)
     out = tmp_path / "soccer"
     soccer_check.main([*TINY, "--train-seconds", "0", "--out", str(out)])
     first = json.loads((out / "result.json").read_text())
@@ -63,8 +64,8 @@ def test_train_then_evaluate_the_saved_policy(tmp_path, capsys, monkeypatch):
 
     # --resume trains on from train_state/, writing it after every chunk (--save-every 0); killed
     # during its second chunk (here: as it begins that chunk's write), the run keeps the first
-    with monkeypatch.context() as m:
-        m.setattr(soccer_check, "_write_progress", _killed_at_second_call(soccer_check._write_progress))
+    with monkeypatch.context() as patch:
+        patch.setattr(soccer_check, "_write_progress", _killed_at_second_call(soccer_check._write_progress))
         with pytest.raises(_Killed):
             soccer_check.main(["--resume", "--episodes", "2", "--chunk", "1", "--save-every", "0", "--out", str(out)])
     killed = json.loads((out / "training.json").read_text())
