@@ -56,6 +56,7 @@ import argparse
 import json
 import os
 import platform
+import re
 import shutil
 import time
 from pathlib import Path
@@ -177,14 +178,32 @@ def _setup(env, num_envs, num_steps, env_steps, seed):
 
 
 def _save(out, name, state, fields):
-    """These fields of `state` to folder out/name, through a temporary one (a crash leaves the old,
-    and the temporary one, which the next save removes)."""
-    for stale in out.glob(f"{name}.tmp-*"):
+    """These fields of `state` to folder out/name. Written whole to name.tmp-<pid> first; the old
+    folder is moved aside to name.old-<pid> and removed once the new one is in place, so that a
+    kill at any point leaves out/name or a whole folder that `_recover` puts back (and leftovers
+    that the next save removes)."""
+    _recover(out, name)
+    for stale in [*out.glob(f"{name}.tmp-*"), *out.glob(f"{name}.old-*")]:
         shutil.rmtree(stale, ignore_errors=True)
-    tmp = out / f"{name}.tmp-{os.getpid()}"
+    tmp, old = out / f"{name}.tmp-{os.getpid()}", out / f"{name}.old-{os.getpid()}"
     checkpoint.save(tmp, {f: getattr(state, f) for f in fields})
-    shutil.rmtree(out / name, ignore_errors=True)
+    if (out / name).exists():
+        (out / name).rename(old)
     tmp.rename(out / name)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def _recover(out, name) -> None:
+    """Put out/name back after a save killed between its two renames: the new folder, which orbax
+    wrote whole (an unfinished one keeps orbax's own suffix), else the old one."""
+    if (out / name).exists():
+        return
+    whole = [p for p in out.glob(f"{name}.tmp-*") if re.fullmatch(rf"{name}\.tmp-\d+", p.name)]
+    found = whole or list(out.glob(f"{name}.old-*"))
+    if found:
+        last = max(found, key=lambda p: p.stat().st_mtime)
+        last.rename(out / name)
+        print(f"{out / name}: put back from {last.name}, left by a save that was cut off", flush=True)
 
 
 def _load(folder, initial, fields):
@@ -269,6 +288,7 @@ def _resolve(args):
         args.env_steps = 98_304 if args.env_steps is None else args.env_steps
         return out, None
     flag, needs = ("--resume", "train_state") if args.resume else ("--evaluate-only", "policy")
+    _recover(out, needs)
     if not (out / "training.json").is_file() or not (out / needs).is_dir():
         raise SystemExit(f"{flag}: {out} has no training.json and {needs}/ (a training run writes both)")
     training = json.loads((out / "training.json").read_text())

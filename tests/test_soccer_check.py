@@ -4,6 +4,8 @@ evaluation of the saved policy (`--evaluate-only`) equal to the one made right a
 and, without compiling, what each mode reads from training.json and what train_state/ carries
 over."""
 import json
+import pathlib
+import types
 
 import jax
 import numpy as np
@@ -154,3 +156,37 @@ def test_train_state_round_trip_carries_the_optimizer_state(tmp_path, tiny_train
         assert_trees_equal(getattr(back, field), getattr(trained, field))
     assert_trees_equal(back.env_state, fresh.env_state)
     assert int(back.iteration) == 4 and not list(tmp_path.glob("*.tmp-*"))
+
+
+def test_a_save_cut_off_between_its_renames_is_put_back(tmp_path, capsys, monkeypatch):
+    """A kill after _save moved the old folder aside and before the new one took its place: the
+    new folder, written whole, is put back (as the next save or _resolve does first); where the
+    new one is unfinished, the old one is."""
+    def state(value):
+        return types.SimpleNamespace(x=np.full(3, value, np.float32))
+
+    def stored():
+        return checkpoint.read(tmp_path / "policy")["x"].tolist()
+
+    def killed_before_the_new_one_is_in_place(path, target):
+        if path.name.startswith("policy.tmp-") and pathlib.Path(target).name == "policy":
+            raise _Killed
+        return rename(path, target)
+
+    soccer_check._save(tmp_path, "policy", state(1), ("x",))
+    rename = pathlib.Path.rename
+    with monkeypatch.context() as patch:
+        patch.setattr(pathlib.Path, "rename", killed_before_the_new_one_is_in_place)
+        with pytest.raises(_Killed):
+            soccer_check._save(tmp_path, "policy", state(2), ("x",))
+    assert not (tmp_path / "policy").exists() and len(list(tmp_path.glob("policy.old-*"))) == 1
+    soccer_check._recover(tmp_path, "policy")
+    assert "put back from policy.tmp-" in capsys.readouterr().out and stored() == [2, 2, 2]
+    soccer_check._save(tmp_path, "policy", state(3), ("x",))  # and the next save clears the old one
+    assert stored() == [3, 3, 3] and [p.name for p in tmp_path.iterdir()] == ["policy"]
+
+    (tmp_path / "policy").rename(tmp_path / "policy.old-7")  # and the new one unfinished:
+    (tmp_path / "policy.tmp-8.orbax-checkpoint-tmp-0").mkdir()
+    (tmp_path / "training.json").write_text(json.dumps(RUN))
+    assert soccer_check._resolve(soccer_check._parse(["--evaluate-only", "--out", str(tmp_path)]))[1] == RUN
+    assert "put back from policy.old-7" in capsys.readouterr().out and stored() == [3, 3, 3]
