@@ -164,6 +164,7 @@ def test_reset_by_kinematics_steps_as_with_the_forward_pass(walker, rollout):
     assert np.all(d.cvel == 0) and np.any(d_full.cvel != 0)  # the forward pass ran in one only
     np.testing.assert_array_equal(d.xpos, d_full.xpos)
     np.testing.assert_array_equal(first.obs, first_full.obs)
+
     def shown(info):
         start = info[NEXT_START]
         return {**info, NEXT_START: (start["obs"], start["inner"].data.qpos, start["inner"].data.qvel, start["info"])}
