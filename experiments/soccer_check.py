@@ -22,10 +22,11 @@ training.json; to its --env-steps, or to a larger one given) for another --train
 that short device windows add up; a resumed piece starts every env from a fresh reset, so it
 goes on from the policy, optimizer and normalizer state of the run, not from its episodes in
 progress. The three are written one after another (policy/, train_state/, training.json), each
-atomically; a run cut off between the last two is found by --resume (train_state/ ahead of
-training.json), which warns before compiling and goes on from train_state/ (a smaller
---env-steps than the state's is refused), and each resumed piece in training.json's `pieces`
-says where it started.
+atomically (a save killed after it moved the old folder aside and before it moved the new one
+in is mended by the next run, with the new folder if orbax finished it); a run cut off between
+the last two is found by --resume (train_state/ ahead of training.json), which warns before
+compiling and goes on from train_state/ (a smaller --env-steps than the state's is refused),
+and each resumed piece in training.json's `pieces` says where it started.
 
 Measured (2-core CPU, jax 0.10.2, defaults: 98,304 env steps, 32 envs × 32 steps, seed 0;
 12.5 min in all, 10.3 of them training with compiles): ball brought nearer the goal per
