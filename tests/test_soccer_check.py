@@ -1,8 +1,8 @@
 """`python -m experiments.soccer_check` end to end at a toy size: the files it writes, an
 evaluation of the saved policy (`--evaluate-only`) equal to the one made right after training,
 `--resume` (after a run killed mid-training, and after one cut off between two of its writes);
-and, without compiling, what each mode reads from training.json and what train_state/ carries
-over."""
+and, without compiling, what each mode reads from training.json, what train_state/ carries
+over, and how a save cut off between its two renames is mended."""
 import json
 import pathlib
 import types
