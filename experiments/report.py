@@ -369,6 +369,25 @@ def write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+def replace_folder(new, dst) -> Path:
+    """Move the whole folder `new` to `dst`, replacing any folder there: the old one is moved
+    aside to `<dst>.old-<pid>` and removed only once the new one is in place (and moved back if
+    that move fails), so that a kill leaves dst, or the old folder beside it, never neither."""
+    new, dst = Path(new), Path(dst)
+    if not dst.exists():
+        os.replace(new, dst)
+        return dst
+    old = dst.with_name(f"{dst.name}.old-{os.getpid()}")
+    os.replace(dst, old)
+    try:
+        os.replace(new, dst)
+    except BaseException:
+        os.replace(old, dst)
+        raise
+    shutil.rmtree(old)
+    return dst
+
+
 def _fsync_tree(folder: Path):
     for path in folder.iterdir():
         if path.is_dir():
@@ -424,18 +443,7 @@ def write_run_folder(out_dir, config: dict, runs: list[dict], metrics: dict[str,
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    if out.exists():
-        old = out.with_name(f"{out.name}.old-{os.getpid()}")
-        os.replace(out, old)
-        try:
-            os.replace(tmp, out)
-        except BaseException:
-            os.replace(old, out)
-            raise
-        shutil.rmtree(old)
-    else:
-        os.replace(tmp, out)
-    return out
+    return replace_folder(tmp, out)
 
 
 def load_run_folder(path) -> dict:

@@ -68,7 +68,7 @@ import numpy as np
 
 from experiments import compile_cache
 from experiments.evaluate import greedy
-from experiments.report import library_versions, nanmean, write_atomic
+from experiments.report import library_versions, nanmean, replace_folder, write_atomic
 from ppo_jax import Config, HParams, checkpoint, make_trainer
 
 ENVS = ("soccer_walker2d", "soccer_humanoid")
@@ -179,19 +179,15 @@ def _setup(env, num_envs, num_steps, env_steps, seed):
 
 
 def _save(out, name, state, fields):
-    """These fields of `state` to folder out/name. Written whole to name.tmp-<pid> first; the old
-    folder is moved aside to name.old-<pid> and removed once the new one is in place, so that a
-    kill at any point leaves out/name or a whole folder that `_recover` puts back (and leftovers
-    that the next save removes)."""
+    """These fields of `state` to folder out/name. Written whole to name.tmp-<pid> first, then
+    moved in by `replace_folder`, so that a kill at any point leaves out/name or a whole folder
+    that `_recover` puts back (and leftovers that the next save removes)."""
     _recover(out, name)
     for stale in [*out.glob(f"{name}.tmp-*"), *out.glob(f"{name}.old-*")]:
         shutil.rmtree(stale, ignore_errors=True)
-    tmp, old = out / f"{name}.tmp-{os.getpid()}", out / f"{name}.old-{os.getpid()}"
+    tmp = out / f"{name}.tmp-{os.getpid()}"
     checkpoint.save(tmp, {f: getattr(state, f) for f in fields})
-    if (out / name).exists():
-        (out / name).rename(old)
-    tmp.rename(out / name)
-    shutil.rmtree(old, ignore_errors=True)
+    replace_folder(tmp, out / name)
 
 
 def _recover(out, name) -> None:

@@ -1,8 +1,11 @@
-"""experiments.report: hand-derived statistics, the CSV layout, divergence, atomic writes."""
+"""experiments.report: hand-derived statistics, the CSV layout, divergence, atomic writes and
+folder swaps."""
 from __future__ import annotations
 
 import json
+import os
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -193,3 +196,28 @@ def test_write_atomic_replaces_whole_and_leaves_no_temporary(tmp_path):
     report.write_atomic(path, "new text")
     assert path.read_text() == "new text"
     assert [p.name for p in tmp_path.iterdir()] == ["result.json"]
+
+
+def test_replace_folder_moves_the_old_one_back_when_the_new_one_cannot_go_in(tmp_path, monkeypatch):
+    def folder(name, text):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "f").write_text(text)
+        return tmp_path / name
+
+    assert report.replace_folder(folder("new", "1"), tmp_path / "run") == tmp_path / "run"
+    report.replace_folder(folder("new", "2"), tmp_path / "run")
+    assert (tmp_path / "run" / "f").read_text() == "2"
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]
+
+    replace = os.replace
+
+    def refused(src, dst):
+        if Path(src).name == "new":
+            raise PermissionError("refused")
+        return replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", refused)
+    with pytest.raises(PermissionError, match="refused"):
+        report.replace_folder(folder("new", "3"), tmp_path / "run")
+    assert (tmp_path / "run" / "f").read_text() == "2"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new", "run"]

@@ -4,6 +4,7 @@ evaluation of the saved policy (`--evaluate-only`) equal to the one made right a
 and, without compiling, what each mode reads from training.json, what train_state/ carries
 over, and how a save cut off between its two renames is mended."""
 import json
+import os
 import pathlib
 import types
 
@@ -168,15 +169,18 @@ def test_a_save_cut_off_between_its_renames_is_put_back(tmp_path, capsys, monkey
     def stored():
         return checkpoint.read(tmp_path / "policy")["x"].tolist()
 
-    def killed_before_the_new_one_is_in_place(path, target):
-        if path.name.startswith("policy.tmp-") and pathlib.Path(target).name == "policy":
+    def killed_before_the_new_one_is_in_place(src, dst):
+        # The process dies here: nothing after it runs, the restore in replace_folder included.
+        if dead or (pathlib.Path(src).name.startswith("policy.tmp-")
+                    and pathlib.Path(dst).name == "policy"):
+            dead.append(src)
             raise _Killed
-        return rename(path, target)
+        return replace(src, dst)
 
     soccer_check._save(tmp_path, "policy", state(1), ("x",))
-    rename = pathlib.Path.rename
+    replace, dead = os.replace, []
     with monkeypatch.context() as patch:
-        patch.setattr(pathlib.Path, "rename", killed_before_the_new_one_is_in_place)
+        patch.setattr(os, "replace", killed_before_the_new_one_is_in_place)
         with pytest.raises(_Killed):
             soccer_check._save(tmp_path, "policy", state(2), ("x",))
     assert not (tmp_path / "policy").exists() and len(list(tmp_path.glob("policy.old-*"))) == 1
