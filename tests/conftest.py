@@ -1,4 +1,5 @@
-"""Tiny configurations and their compiled programs, built once per test session.
+"""Tiny configurations and their compiled programs, built once per test session (once per
+worker process under the README's `-n 2 --dist loadfile`).
 
 Compiling a training program costs seconds on a CPU, so every test that needs one takes it
 from a session fixture here instead of building its own.
