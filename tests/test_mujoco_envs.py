@@ -257,27 +257,33 @@ def _at(tree, t):
     return jax.tree.map(lambda x: x[t], tree)
 
 
-def resync_errors(name, r: Rollout, **ref_options):
-    """Largest obs and reward errors when each step starts from our exact pre-step state, and
-    where the obs error is largest: (step, observation entry)."""
+def resync_steps(name, r: Rollout, **ref_options):
+    """For each step t, started from our exact pre-step state: (t, the obs errors [obs_size],
+    the reward error). Asserts the termination and the memory after each step."""
     ref = _reference(name, **ref_options)
-    obs_err = rew_err = 0.0
-    worst = (0, 0)
     steps = r.actions.shape[0]
     for t in range(steps):
         pre = _at(r.pre, t)
         ref.set_pre_state(pre, pre["memory"])
         obs, reward, terminated, memory = ref.step(r.clipped[t])
         out = _at(r.out, t)
-        errs = _rel_errs(out["obs"], obs)
-        j = int(errs.argmax())
-        if errs[j] > obs_err:
-            obs_err, worst = errs[j], (t, j)
-        rew_err = max(rew_err, _rel_err(out["reward"], reward))
         assert bool(out["termination"]) == terminated, f"{name}: termination at step {t}"
         if memory and t + 1 < steps:
             for ours, theirs in zip(_at(r.pre, t + 1)["memory"], memory):
                 assert _rel_err(ours, theirs) < 1e-4, f"{name}: memory after step {t}"
+        yield t, _rel_errs(out["obs"], obs), _rel_err(out["reward"], reward)
+
+
+def resync_errors(name, r: Rollout, **ref_options):
+    """Largest obs and reward errors over `resync_steps`, and where the obs error is largest:
+    (step, observation entry)."""
+    obs_err = rew_err = 0.0
+    worst = (0, 0)
+    for t, errs, step_rew_err in resync_steps(name, r, **ref_options):
+        j = int(errs.argmax())
+        if errs[j] > obs_err:
+            obs_err, worst = errs[j], (t, j)
+        rew_err = max(rew_err, step_rew_err)
     return obs_err, rew_err, worst
 
 

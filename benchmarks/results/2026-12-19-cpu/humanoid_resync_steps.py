@@ -1,8 +1,8 @@
 """Where Humanoid's resynced steps differ from Gymnasium's, and what happens in the worst one.
 
-Uses the reference test's own rollout and reference (tests/test_mujoco_envs.py): prints the
-largest relative obs errors by step, then the worst step's contacts at each of its substeps,
-stepping MuJoCo's C library from our pre-step state. Run from the repository root:
+Uses the reference test's own rollout, reference and resync_steps (tests/test_mujoco_envs.py):
+prints the largest relative obs errors by step, then the worst step's contacts at each of its
+substeps, stepping MuJoCo's C library from our pre-step state. Run from the repository root:
     python benchmarks/results/2026-12-19-cpu/humanoid_resync_steps.py [linesearch=scan]
 """
 import sys
@@ -18,21 +18,14 @@ import test_mujoco_envs as t  # noqa: E402
 
 options = dict(a.split("=") for a in sys.argv[1:])
 r = t._make_rollout("humanoid", **options)
-ref = t._reference("humanoid")
-rows = []
-for s in range(r.actions.shape[0]):
-    pre = t._at(r.pre, s)
-    ref.set_pre_state(pre, pre["memory"])
-    obs, reward, _, _ = ref.step(r.clipped[s])
-    out = t._at(r.out, s)
-    errs = t._rel_errs(out["obs"], obs)
-    rows.append((float(errs.max()), s, int(errs.argmax()), float(t._rel_err(out["reward"], reward))))
-rows.sort(reverse=True)
+rows = sorted(((float(errs.max()), s, int(errs.argmax()), float(rew))
+               for s, errs, rew in t.resync_steps("humanoid", r)), reverse=True)
 print("options", options or "none", "| median step's obs error %.3g" % np.median([row[0] for row in rows]))
 for err, s, entry, rew in rows[:5]:
     print(f"step {s}: obs {err:.3g} (entry {entry}), reward {rew:.3g}")
 
 worst = rows[0][1]
+ref = t._reference("humanoid")
 m, d = ref.env.model, ref.env.data
 pre = t._at(r.pre, worst)
 ref.set_pre_state(pre, pre["memory"])
