@@ -11,6 +11,7 @@ import json
 import math
 import os
 import shutil
+import warnings
 from pathlib import Path
 from typing import NamedTuple
 
@@ -372,7 +373,9 @@ def write_atomic(path: Path, text: str) -> None:
 def replace_folder(new, dst) -> Path:
     """Move the whole folder `new` to `dst`, replacing any folder there: the old one is moved
     aside to `<dst>.old-<pid>` and removed only once the new one is in place (and moved back if
-    that move fails), so that a kill leaves dst, or the old folder beside it, never neither."""
+    that move fails), so that a kill leaves dst, or the old folder beside it, never neither.
+    Once the new folder is in place, an old one that cannot be removed is left with a warning
+    rather than an error: the results are written either way."""
     new, dst = Path(new), Path(dst)
     if not dst.exists():
         os.replace(new, dst)
@@ -384,7 +387,10 @@ def replace_folder(new, dst) -> Path:
     except BaseException:
         os.replace(old, dst)
         raise
-    shutil.rmtree(old)
+    shutil.rmtree(old, ignore_errors=True)
+    if old.exists():
+        warnings.warn(f"{dst} is written, but the folder it replaced could not be removed; "
+                      f"delete {old} by hand", stacklevel=2)
     return dst
 
 

@@ -221,3 +221,16 @@ def test_replace_folder_moves_the_old_one_back_when_the_new_one_cannot_go_in(tmp
         report.replace_folder(folder("new", "3"), tmp_path / "run")
     assert (tmp_path / "run" / "f").read_text() == "2"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["new", "run"]
+
+
+def test_replace_folder_warns_but_keeps_the_new_one_when_the_old_one_cannot_be_removed(
+        tmp_path, monkeypatch):
+    for name, text in (("run", "old"), ("new", "new")):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "f").write_text(text)
+    monkeypatch.setattr(report.shutil, "rmtree", lambda path, ignore_errors=False: None)
+    with pytest.warns(UserWarning, match=r"delete .*run\.old-\d+ by hand"):
+        assert report.replace_folder(tmp_path / "new", tmp_path / "run") == tmp_path / "run"
+    assert (tmp_path / "run" / "f").read_text() == "new"
+    left = [p.name for p in tmp_path.iterdir() if p.name != "run"]
+    assert len(left) == 1 and left[0].startswith("run.old-")
