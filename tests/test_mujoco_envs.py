@@ -59,7 +59,8 @@ class Tol(NamedTuple):
 # Measured maxima, as "resync obs / reward; free obs / reward over the free steps". Where the
 # AMD EPYC of 2026-12-18 (mujoco-mjx 4.1.0; `-k reference -rP`, see the docstring) left less
 # than about 2.8x between a figure and its tolerance, the figure is named "EPYC" and the
-# tolerance is now about 3x it.
+# tolerance is now about 3x it; "EPYC 4.2" marks the same for mujoco-mjx 4.2.0 (CI's versions
+# from 2026-12-19 on), measured there on 2026-12-19.
 TOL = {
     # HalfCheetah's resync maximum depends on the CPU that compiles our float32 step: 1.6e-4 on
     # the machine that measured the rest, 8.5e-4 on an AMD EPYC (mujoco-mjx 4.1.0, 2026-12-18;
@@ -67,10 +68,10 @@ TOL = {
     "halfcheetah": Tol(2.5e-3, 5e-5, 10, 3e-4, 3e-5),  # 8.5e-4 / 1.3e-5; 7.3e-5 / 6.7e-6
     # EPYC: resync reward 2.2e-5, free reward 1.7e-6
     "hopper": Tol(2e-5, 7e-5, 50, 2e-5, 5e-6),  # 5.6e-6 / 1.8e-5; 5.9e-6 / 9.1e-7 (falls at 24)
-    # EPYC: free reward 4.8e-6
-    "walker2d": Tol(1.5e-4, 1e-5, 50, 1.5e-4, 1.5e-5),  # 4.8e-5 / 2.3e-6; 4.0e-5 / 3.6e-6 (falls at 16)
-    # EPYC: free obs 9.3e-6
-    "swimmer": Tol(6e-6, 7e-6, 50, 3e-5, 6e-6),  # 1.9e-6 / 2.2e-6; 7.3e-6 / 2.0e-6
+    # EPYC: free reward 4.8e-6. EPYC 4.2: resync obs 5.8e-5 (step 4)
+    "walker2d": Tol(1.8e-4, 1e-5, 50, 1.5e-4, 1.5e-5),  # 4.8e-5 / 2.3e-6; 4.0e-5 / 3.6e-6 (falls at 16)
+    # EPYC: free obs 9.3e-6. EPYC 4.2: resync obs 3.4e-6
+    "swimmer": Tol(1e-5, 7e-6, 50, 3e-5, 6e-6),  # 1.9e-6 / 2.2e-6; 7.3e-6 / 2.0e-6
     # Ant: MJX orients the pyramidal friction cone of a capsule-plane contact by a fixed axis
     # when the capsule is steeper than 60 degrees (the lower legs), MuJoCo by the capsule: the
     # contact dynamics differ (see X64_OPTIONS), so one step can differ by O(1) in velocities
@@ -81,10 +82,15 @@ TOL = {
     # differ from the first contact on.
     "humanoid": Tol(1e-2, 3.5e-4, 20, 0.25, 5e-5),  # 3.6e-3 / 1.1e-4; 8.5e-2 / 1.6e-5
     "reacher": Tol(1e-4, 6e-7, 50, 2e-5, 6e-7),  # 3.0e-5 / 1.9e-7; 5.8e-6 / 1.8e-7
-    "pusher": Tol(5e-5, 3e-7, 50, 1e-4, 4e-7),  # 1.4e-5 / 9.1e-8; 3.0e-5 / 1.2e-7
+    # EPYC 4.2: free obs 3.7e-5
+    "pusher": Tol(5e-5, 3e-7, 50, 1.2e-4, 4e-7),  # 1.4e-5 / 9.1e-8; 3.0e-5 / 1.2e-7
     "inverted_pendulum": Tol(2e-4, 1e-6, 50, 1e-6, 1e-6),  # 6.0e-5 / 0; 9.2e-8 / 0 (falls at 3)
-    # EPYC: resync reward 6.0e-6
-    "inverted_double_pendulum": Tol(4e-5, 2e-5, 50, 1.5e-6, 3e-7),  # 1.1e-5 / 3.8e-6; 4.0e-7 / 7.8e-8
+    # EPYC: resync reward 6.0e-6. EPYC 4.2: resync obs 1.4e-4, at step 87 (entry 7, the second
+    # hinge's velocity), where the cart reaches the end of its rail in the step's last two
+    # substeps (a joint-limit force of 4.5 kN in MuJoCo); the other 199 steps stay under 1.5e-5,
+    # and MJX in float64 from the same pre-step state agrees with MuJoCo to 1e-15, so this is
+    # float32 rounding through the impact, not a different definition.
+    "inverted_double_pendulum": Tol(4.5e-4, 2e-5, 50, 1.5e-6, 3e-7),  # 1.1e-5 / 3.8e-6; 4.0e-7 / 7.8e-8
     "thrower": Tol(1e-3, 3e-7, 10, 1.3e-3, 2e-4),  # 3.4e-4 / 9.7e-8; 4.2e-4 / 6.4e-5
     # Striker: MJX's box contacts differ from MuJoCo's (3 of the 4 coplanar corners of a box
     # on a plane; box against cylinder), which moves the arm's tip and the free goal body
