@@ -72,6 +72,7 @@ _REGISTRY = {
     "inverted_double_pendulum": (_module("pendulums", "InvertedDoublePendulum"), "InvertedDoublePendulum-v5", "mjx"),
     "soccer_walker2d": (_module("soccer", "SoccerWalker2d"), None, "mjx"),
     "soccer_humanoid": (_module("soccer", "SoccerHumanoid"), None, "mjx"),
+    "soccer_humanoid_fast": (_module("soccer", "SoccerHumanoidFast"), None, "mjx"),
     "brax_ant": (_module("brax_mjx", "BraxEnv", "ant"), None, "mjx"),
     "brax_halfcheetah": (_module("brax_mjx", "BraxEnv", "halfcheetah"), None, "mjx"),
     "brax_hopper": (_module("brax_mjx", "BraxEnv", "hopper"), None, "mjx"),

@@ -58,6 +58,14 @@ steps/s against walker2d's ≈ 290 (the ball adds 8 collision pairs). Walker2d-v
 integrator is kept; `SoccerWalker2d(integrator=mujoco.mjtIntegrator.mjINT_EULER)` runs ≈ 3x
 faster (≈ 600 steps/s) but changes the body's dynamics.
 
+soccer_humanoid_fast (`SoccerHumanoidFast`) is soccer_humanoid on cheaper physics, for training
+at scale: only the shins and feet collide (with the floor and the ball; `SoccerConfig.colliding`,
+`limit_contacts`), 11 contacts against 156, and Euler replaces RK4. soccer_humanoid trained on an
+H200 at about 9,300 env steps/s, so that a 10-minute device window gave 2.6M steps and a humanoid
+that still fell in every episode and left the ball where it was (benchmarks/results/2026-12-20-gpu/).
+On the 2-core CPU (jax 0.10.2, 64 envs, random actions) soccer_humanoid steps 93 env steps/s and
+soccer_humanoid_fast 1,018, compiling in 58 s against 21 s (benchmarks/results/2026-12-20-cpu/).
+
 Deviations (beyond the base tasks' own, see `envs.locomotion`): none of Gymnasium (there is no
 Gymnasium soccer). The base tasks' forward reward is not used; Humanoid's centre of mass,
 which it reads, would now include the ball.
@@ -101,11 +109,37 @@ class SoccerConfig:
     goal_half_width: float = 0.5
     goal_height: float = 0.8
     max_episode_steps: int = 500
+    colliding: tuple[str, ...] | None = None  # None: the body's collisions as its task has them; else only
+    #   these body geoms collide, with the floor and the ball, not with each other (`limit_contacts`)
 
 
 WALKER2D = SoccerConfig()
 HUMANOID = SoccerConfig(ball_xy=(0.6, 0.0), ball_noise=(0.1, 0.1), goal_xy=(4.0, 0.0),
                         goal_half_width=1.0, goal_height=1.0)
+HUMANOID_FAST = dataclasses.replace(HUMANOID, colliding=("right_shin1", "right_foot", "left_shin1", "left_foot"))
+
+
+def limit_contacts(model: mujoco.MjModel, colliding: tuple[str, ...], ball_body: int) -> None:
+    """Only the body geoms named in `colliding` collide, with the floor and the ball but not with each
+    other; the body's other geoms collide with nothing. In place, on `model`'s arrays.
+
+    A pair of geoms collides when one's contype shares a bit with the other's conaffinity: the
+    listed geoms get contype 2 and conaffinity 1, the body's others 0 and 0, and the world's geoms
+    (the floor) and the ball keep the 1 and 1 they must have.
+    """
+    bodies = model.geom_bodyid
+    world_or_ball = (bodies == 0) | (bodies == ball_body)
+    if np.any(model.geom_contype[world_or_ball] != 1) or np.any(model.geom_conaffinity[world_or_ball] != 1):
+        raise ValueError("limit_contacts expects the floor's and the ball's contype and conaffinity to be 1")
+    names = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i): i for i in np.flatnonzero(~world_or_ball)}
+    unknown = [name for name in colliding if name not in names]
+    if unknown:
+        raise ValueError(f"colliding={colliding!r}: {unknown} are not geoms of the body; its geoms: {sorted(names)}")
+    model.geom_contype[~world_or_ball] = 0
+    model.geom_conaffinity[~world_or_ball] = 0
+    listed = [names[name] for name in colliding]
+    model.geom_contype[listed] = 2
+    model.geom_conaffinity[listed] = 1
 
 
 def build_scene(xml: str, cfg: SoccerConfig, options: dict) -> mujoco.MjModel:
@@ -129,6 +163,8 @@ def build_scene(xml: str, cfg: SoccerConfig, options: dict) -> mujoco.MjModel:
     model = spec.compile()
     for name, value in options.items():
         setattr(model.opt, name, value)
+    if cfg.colliding is not None:
+        limit_contacts(model, cfg.colliding, ball_body=model.nbody - 1)
     return model
 
 
@@ -243,3 +279,20 @@ class SoccerHumanoid(_Soccer, Humanoid):
 
     observation_size, default_config = 348 + EXTRA_OBS, HUMANOID  # Humanoid-v5's 348
     reset_pass = "forward"  # Humanoid-v5's observation holds cinert, cvel, actuator and contact forces
+
+
+class SoccerHumanoidFast(SoccerHumanoid):
+    """soccer_humanoid on cheaper physics, for training at GPU scale; the same body, observation
+    (360), actions, reward, start and episode end.
+
+    Two deviations from soccer_humanoid's physics (Humanoid-v5's model): only the shins and feet
+    collide (with the floor and the ball; not with each other, and the rest of the body with
+    nothing: 11 contacts in all against 156), and MuJoCo's Euler integrator replaces the
+    model's RK4 at the same 0.003 s timestep. A torso, arm or thigh then passes through the floor
+    and the ball; the episode ends when the torso drops below z = 1 anyway, and the ball (0.22 m
+    across) rolls on the floor, at the legs' height. The observation's contact forces (cfrc_ext)
+    hold only the legs' contacts.
+    """
+
+    default_config = HUMANOID_FAST
+    options = {**SoccerHumanoid.options, "integrator": mujoco.mjtIntegrator.mjINT_EULER}

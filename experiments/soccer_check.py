@@ -1,7 +1,8 @@
 """`python -m experiments.soccer_check`: does PPO on a soccer task move the ball goalward?
 
-Trains plain PPO (outer step off) on --env (`soccer_walker2d`, the default, or
-`soccer_humanoid`) for a small CPU budget, then plays
+Trains plain PPO (outer step off) on --env (`soccer_walker2d`, the default, `soccer_humanoid`,
+or `soccer_humanoid_fast`, its body on cheaper physics, see envs.soccer) for a small CPU budget,
+then plays
 --episodes episodes (the same reset keys for every policy, so the comparison is paired) with
   trained   the trained policy's mean action (with its observation-normalizer statistics),
   random    actions uniform in the control range,
@@ -49,7 +50,12 @@ steps in 2,376 s): the trained humanoid stays up longer (55.7 ± 1.5 steps again
 progress 0.000 for every policy. That budget shows nothing about the humanoid's soccer;
 it needs far more training (a GPU run). On an H200 (2026-12-17, `--num-envs 2048`) 3.1M steps
 trained in 493 s, training episodes 93.5 steps long at the end; its evaluation was cut off
-(benchmarks/results/2026-12-17-gpu/).
+(benchmarks/results/2026-12-17-gpu/). On an H200 again (2026-12-20), 2.6M steps: trained
+0.011 ± 0.008 m, random 0.000 (benchmarks/results/2026-12-20-gpu/).
+
+`--env soccer_humanoid_fast` (the AMD EPYC, 2026-12-20, `--env-steps 5000000 --train-seconds
+2100`: 1,851,392 steps): trained 0.569 ± 0.079 m, random 0.000, untrained 0.000; paired
+0.569 ± 0.079 m; every episode a fall, after 88 steps on average (benchmarks/results/2026-12-20-cpu/).
 """
 from __future__ import annotations
 
@@ -71,7 +77,7 @@ from experiments.evaluate import greedy
 from experiments.report import library_versions, nanmean, replace_folder, write_atomic
 from ppo_jax import Config, HParams, checkpoint, make_trainer
 
-ENVS = ("soccer_walker2d", "soccer_humanoid")
+ENVS = ("soccer_walker2d", "soccer_humanoid", "soccer_humanoid_fast")
 
 
 def _parse(argv):
@@ -91,7 +97,7 @@ def _parse(argv):
                         "long after the last write, and when training ends, so that a killed run keeps "
                         "what it had written (--resume goes on from it; default 60, 0: after every chunk)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=None, help="default runs/soccer_check (runs/soccer_check_humanoid)")
+    p.add_argument("--out", default=None, help="default runs/soccer_check (runs/soccer_check_humanoid, runs/soccer_check_humanoid_fast)")
     p.add_argument("--cache-dir", default=None, metavar="DIR",
                    help="JAX's persistent compilation cache, as in experiments.sweep: a rerun, or --evaluate-only "
                         "after training, loads the compiled programs (default $PPO_JAX_CACHE_DIR, else "
@@ -280,7 +286,7 @@ def _resolve(args):
     from a run cut off between writing the two, is said with a warning); raises SystemExit for a
     folder the flags cannot use. Nothing is compiled.
     """
-    out = Path(args.out or ("runs/soccer_check" if args.env == ENVS[0] else "runs/soccer_check_humanoid"))
+    out = Path(args.out or ("runs/soccer_check" if args.env == ENVS[0] else f"runs/soccer_check_{args.env.removeprefix('soccer_')}"))
     if not (args.evaluate_only or args.resume):
         args.env_steps = 98_304 if args.env_steps is None else args.env_steps
         return out, None

@@ -2,13 +2,17 @@
 
 MJX compiles cost tens of seconds on a CPU, so one program is compiled for the module (reset
 3 envs, optionally put the ball somewhere, then T steps of given actions), and once more with
-the forward pass at reset for the test of the kinematic reset; the reward terms are checked on
-hand-made `mjx.Data` without any physics.
+the forward pass at reset for the test of the kinematic reset, and one for soccer_humanoid_fast's
+rollout (about 15 s: Euler and 11 contacts); the reward terms are checked on hand-made
+`mjx.Data` without any physics.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 import pytest
 from mujoco import mjx
@@ -174,3 +178,72 @@ def test_reset_by_kinematics_steps_as_with_the_forward_pass(walker, rollout):
     assert len(jax.tree.leaves(ours)) == len(jax.tree.leaves(kept)) > 20
     for a, b in zip(jax.tree.leaves(ours), jax.tree.leaves(kept)):
         np.testing.assert_array_equal(a, b)
+
+
+def _candidate_pairs(model):
+    """MuJoCo's candidate geom pairs, by its rule: contype of one meets conaffinity of the other,
+    and the two are on different weld bodies (bodies joined without a joint count as one),
+    neither the other's parent (the world excepted)."""
+    name = lambda i: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i)
+    weld = model.body_weldid
+    parent = weld[model.body_parentid[weld]]  # a weld body's parent weld body
+    pairs = set()
+    for i in range(model.ngeom):
+        for j in range(i + 1, model.ngeom):
+            bi, bj = weld[model.geom_bodyid[i]], weld[model.geom_bodyid[j]]
+            meets = (model.geom_contype[i] & model.geom_conaffinity[j]) or (model.geom_contype[j] & model.geom_conaffinity[i])
+            related = bi == bj or (bi != 0 and parent[bj] == bi) or (bj != 0 and parent[bi] == bj)
+            if meets and not related:
+                pairs.add(tuple(sorted((name(i), name(j)))))
+    return pairs
+
+
+def test_fast_humanoid_is_soccer_humanoid_with_its_legs_colliding_and_euler():
+    """soccer_humanoid_fast collides the shins and feet with the floor and the ball, and the ball
+    with the floor: 9 candidate pairs, which MJX turns into 11 contacts by hand (a capsule on a
+    plane 2, a sphere on a plane or on a capsule or sphere 1). soccer_humanoid has 144 pairs,
+    self-collisions among them, and 156 contacts. Everything else is soccer_humanoid's."""
+    fast, full = envs.make("soccer_humanoid_fast").env, envs.make("soccer_humanoid").env
+    legs = ("left_foot", "left_shin1", "right_foot", "right_shin1")
+    expected = {("ball", "floor")} | {tuple(sorted((other, g))) for g in legs for other in ("ball", "floor")}
+    assert _candidate_pairs(fast.mj_model) == expected
+    full_pairs = _candidate_pairs(full.mj_model)
+    assert len(full_pairs) == 144 and ("left_thigh1", "right_thigh1") in full_pairs and expected < full_pairs
+    ncon = lambda task: mjx.make_data(task.model)._impl.contact.dist.shape[0]
+    assert (ncon(fast), ncon(full)) == (11, 156)
+    assert fast.mj_model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+    assert full.mj_model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    assert dataclasses.replace(fast.config, colliding=None) == full.config
+    assert (fast.observation_size, fast.action_size, fast.dt) == (full.observation_size, full.action_size, full.dt)
+    assert fast.mj_model.opt.timestep == full.mj_model.opt.timestep
+
+
+def test_limit_contacts_names_unknown_geoms():
+    model = soccer.build_scene("humanoid.xml", soccer.HUMANOID, {})
+    with pytest.raises(ValueError, match=r"'left_toe'.*its geoms: \[.*'left_foot'"):
+        soccer.limit_contacts(model, ("left_foot", "left_toe"), ball_body=model.nbody - 1)
+
+
+def test_fast_humanoid_random_rollout_keeps_feet_and_ball_on_the_floor():
+    """60 steps of random actions, no resets (the body goes on past its fall): finite throughout,
+    the feet never more than 5 cm into the floor (measured: 2.5 cm, a soft contact under load;
+    without their contact they would fall metres in the 0.9 s), the ball on it (its centre at
+    its radius)."""
+    task = envs.make("soccer_humanoid_fast").env
+    feet = [mujoco.mj_name2id(task.mj_model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in ("left_foot", "right_foot")]
+    radius = task.config.ball_radius
+
+    @jax.jit
+    def run(keys, actions):
+        def body(s, a):
+            s = jax.vmap(task.step)(s, a)
+            d = s.inner.data
+            foot_bottom = d.geom_xpos[:, feet, 2] - task.mj_model.geom_size[feet, 0]  # the feet are spheres
+            return s, (s.obs, s.reward, foot_bottom, d.qpos[:, task.agent_nq + 2])
+        return jax.lax.scan(body, jax.vmap(task.reset)(keys), actions)[1]
+
+    actions = np.random.default_rng(0).uniform(-0.4, 0.4, (60, 2, task.action_size)).astype(np.float32)
+    obs, reward, feet_bottom, ball_z = jax.device_get(run(jax.random.split(jax.random.key(1), 2), actions))
+    assert np.isfinite(obs).all() and np.isfinite(reward).all()
+    assert feet_bottom.min() > -0.05, feet_bottom.min()
+    np.testing.assert_allclose(ball_z, radius, atol=0.01)
