@@ -55,7 +55,8 @@ trained in 493 s, training episodes 93.5 steps long at the end; its evaluation w
 
 `--env soccer_humanoid_fast` (the AMD EPYC, 2026-12-20, `--env-steps 5000000 --train-seconds
 2100`: 1,851,392 steps): trained 0.569 ± 0.079 m, random 0.000, untrained 0.000; paired
-0.569 ± 0.079 m; every episode a fall, after 88 steps on average (benchmarks/results/2026-12-20-cpu/).
+0.569 ± 0.079 m; every episode a fall, after 88 steps on average. Seed 1 (`--train-seconds 1800`,
+1,253,376 steps): trained 1.993 ± 0.153 m, 4 goals in 32 episodes (benchmarks/results/2026-12-20-cpu/).
 """
 from __future__ import annotations
 
