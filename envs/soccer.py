@@ -119,7 +119,7 @@ HUMANOID = SoccerConfig(ball_xy=(0.6, 0.0), ball_noise=(0.1, 0.1), goal_xy=(4.0,
 HUMANOID_FAST = dataclasses.replace(HUMANOID, colliding=("right_shin1", "right_foot", "left_shin1", "left_foot"))
 
 
-def limit_contacts(model: mujoco.MjModel, colliding: tuple[str, ...], ball_body: int) -> None:
+def limit_contacts(model: mujoco.MjModel, colliding: tuple[str, ...]) -> None:
     """Only the body geoms named in `colliding` collide, with the floor and the ball but not with each
     other; the body's other geoms collide with nothing. In place, on `model`'s arrays.
 
@@ -128,7 +128,7 @@ def limit_contacts(model: mujoco.MjModel, colliding: tuple[str, ...], ball_body:
     (the floor) and the ball keep the 1 and 1 they must have.
     """
     bodies = model.geom_bodyid
-    world_or_ball = (bodies == 0) | (bodies == ball_body)
+    world_or_ball = (bodies == 0) | (bodies == mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "ball"))
     if np.any(model.geom_contype[world_or_ball] != 1) or np.any(model.geom_conaffinity[world_or_ball] != 1):
         raise ValueError("limit_contacts expects the floor's and the ball's contype and conaffinity to be 1")
     names = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i): i for i in np.flatnonzero(~world_or_ball)}
@@ -164,7 +164,7 @@ def build_scene(xml: str, cfg: SoccerConfig, options: dict) -> mujoco.MjModel:
     for name, value in options.items():
         setattr(model.opt, name, value)
     if cfg.colliding is not None:
-        limit_contacts(model, cfg.colliding, ball_body=model.nbody - 1)
+        limit_contacts(model, cfg.colliding)
     return model
 
 

@@ -221,7 +221,7 @@ def test_fast_humanoid_is_soccer_humanoid_with_its_legs_colliding_and_euler():
 def test_limit_contacts_names_unknown_geoms():
     model = soccer.build_scene("humanoid.xml", soccer.HUMANOID, {})
     with pytest.raises(ValueError, match=r"'left_toe'.*its geoms: \[.*'left_foot'"):
-        soccer.limit_contacts(model, ("left_foot", "left_toe"), ball_body=model.nbody - 1)
+        soccer.limit_contacts(model, ("left_foot", "left_toe"))
 
 
 def test_fast_humanoid_random_rollout_keeps_feet_and_ball_on_the_floor():
@@ -239,7 +239,7 @@ def test_fast_humanoid_random_rollout_keeps_feet_and_ball_on_the_floor():
             s = jax.vmap(task.step)(s, a)
             d = s.inner.data
             foot_bottom = d.geom_xpos[:, feet, 2] - task.mj_model.geom_size[feet, 0]  # the feet are spheres
-            return s, (s.obs, s.reward, foot_bottom, d.qpos[:, task.agent_nq + 2])
+            return s, (s.obs, s.reward, foot_bottom, jax.vmap(task.ball_pos)(d)[:, 2])
         return jax.lax.scan(body, jax.vmap(task.reset)(keys), actions)[1]
 
     actions = np.random.default_rng(0).uniform(-0.4, 0.4, (60, 2, task.action_size)).astype(np.float32)
