@@ -167,7 +167,8 @@ def main():
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     result = {"device": str(jax.devices()[0]), "device_kind": jax.devices()[0].device_kind,
-              "versions": library_versions(), "date": datetime.date.today().isoformat(), "args": vars(a)}
+              "versions": library_versions(), "xla_flags": os.environ.get("XLA_FLAGS"),
+              "date": datetime.date.today().isoformat(), "args": vars(a)}
     print(f"device {result['device_kind']}  jax {jax.__version__}", flush=True)
     md = [f"# ppo_jax throughput on {result['device_kind']} ({result['date']}, jax {jax.__version__})\n"]
 

@@ -454,7 +454,7 @@ def main(argv=None) -> int:
         "configs": {f"{e} {dict(k)}" if k else e: dataclasses.asdict(c) for (e, k), c in p.configs.items()},
         "hparams": [{k: float(v) for k, v in dataclasses.asdict(h).items()} for h in p.hparams],
         "runs": runs, "timings": timings, "complete": partial is None, "partial": partial,
-        "versions": library_versions(),
+        "versions": library_versions(), "xla_flags": os.environ.get("XLA_FLAGS"),  # command buffers change the speed
         "device": str(jax.devices()[0]), "device_kind": jax.devices()[0].device_kind,
         "compile_cache": str(cache) if cache else None, "date": datetime.datetime.now().isoformat(timespec="seconds"),
         "wall_s": time.perf_counter() - t_start,  # compiles and training, before the files are written
@@ -462,7 +462,7 @@ def main(argv=None) -> int:
     if old is not None:  # what each earlier command of this run did
         config["earlier"] = old.get("earlier", []) + [
             {k: old.get(k) for k in ("command", "resume_command", "timings", "partial", "device",
-                                     "device_kind", "versions", "date", "wall_s")}]
+                                     "device_kind", "versions", "xla_flags", "date", "wall_s")}]
         config["resume_command"] = "python -m experiments.sweep " + shlex.join(argv)
     folder = write_run_folder(out, config, runs, metrics, list(p.sweep.swept),
                               title=title, overwrite=args.overwrite or replacing_resumed,

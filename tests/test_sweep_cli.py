@@ -1,5 +1,6 @@
 """The main job end to end on a tiny budget, and its refusals of bad input."""
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -59,6 +60,7 @@ def test_config_reruns_the_same(tiny_run):
     # the card and the whole run's clock, for figures reported from the folder alone
     assert cfg["device_kind"] == jax.devices()[0].device_kind
     assert cfg["versions"]["jax"] == jax.__version__ and cfg["versions"]["mujoco-mjx"]  # an MJX task's numbers depend on it
+    assert cfg["xla_flags"] == os.environ.get("XLA_FLAGS")  # GPU flags change the speed
     assert sum(t["compile_s"] + t["train_s"] for t in cfg["timings"].values()) <= cfg["wall_s"]
     summary = (tiny_run / "summary.md").read_text()
     assert "base PPO (σ=1)" in summary and "final return" in summary
@@ -119,6 +121,7 @@ def test_resume_continues_a_partial_folder_to_the_uninterrupted_numbers(tiny_run
     assert cfg["complete"] is True and cfg["timings"]["cartpole"]["resumed_at"] == 2
     assert cfg["earlier"][0]["partial"]["iterations"] == 2 and "--resume" in cfg["resume_command"]
     assert cfg["earlier"][0]["versions"] == cfg["versions"]  # each piece says what it ran under
+    assert cfg["earlier"][0]["xla_flags"] == cfg["xla_flags"]
     assert "PARTIAL" not in (out / "summary.md").read_text().splitlines()[0]
     assert (out / "metrics.csv").read_bytes() == (tiny_run / "metrics.csv").read_bytes()
 
