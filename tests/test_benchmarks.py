@@ -99,3 +99,32 @@ def test_physics_by_action_bad_input(argv, message, capsys, load_benchmark):
     with pytest.raises(SystemExit):
         load_benchmark("physics_by_action").main(argv)
     assert message in capsys.readouterr().err
+
+
+def test_iteration_flops_hand_derived(load_benchmark):
+    """Wide layers, so that the dots are nearly all of the arithmetic: a forward of the
+    3→256→256→256→1 value network is 2·(3·256 + 2·256² + 256) FLOPs a sample, and a
+    minibatch step (forward and backward of both networks) about three forwards, plus Adam's
+    few FLOPs per parameter (3.34 forwards here on 2026-12-20)."""
+    from ppo_jax import Config, HParams
+
+    bench = load_benchmark("iteration_flops")
+    cfg = Config(env="pendulum", num_envs=16, num_steps=8, num_minibatches=4, num_epochs=3,
+                 hidden_sizes=(256,) * 3, total_env_steps=128)
+    rows = {r["part"]: r for r in bench.parts(cfg, HParams.make())}
+    assert [rows[p]["runs"] for p in ("rollout policy", "GAE values", "minibatch step", "epoch KL check",
+                                      "batch KL")] == [8, 2, 12, 3, 1]
+    value_fwd = 2 * (3 * 256 + 2 * 256 ** 2 + 256)
+    assert rows["GAE values"]["gflop_each"] * 1e9 == pytest.approx(128 * value_fwd, rel=0.03)
+    policy_fwd = 2 * (3 * 256 + 2 * 256 ** 2 + 256 * 1)  # the same widths, a mean head of 1
+    step = rows["minibatch step"]["gflop_each"] * 1e9 / (128 // 4)
+    assert 2.9 < step / (value_fwd + policy_fwd) < 3.6
+    assert all(r["gflop"] == pytest.approx(r["runs"] * r["gflop_each"]) for r in rows.values())
+
+
+@pytest.mark.parametrize("argv, message", [(["--train-rate", "5"], "go together"),
+                                           (["--train-rate", "5", "--raw-rate", "4"], "0 < --train-rate < --raw-rate")])
+def test_iteration_flops_bad_input(argv, message, capsys, load_benchmark):
+    with pytest.raises(SystemExit):
+        load_benchmark("iteration_flops").main(argv)
+    assert message in capsys.readouterr().err
