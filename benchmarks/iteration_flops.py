@@ -36,10 +36,8 @@ import jax.numpy as jnp
 sys.path.insert(0, str(Path(__file__).parent))  # throughput: a script beside this one
 from throughput import BRAX_CONFIGS  # noqa: E402
 
-import envs  # noqa: E402
 from experiments.report import library_versions, write_atomic  # noqa: E402
-from ppo_jax import Config, HParams, inner, networks  # noqa: E402
-from ppo_jax.networks import Networks  # noqa: E402
+from ppo_jax import Config, HParams, inner, make_trainer, networks  # noqa: E402
 from ppo_jax.types import Batch  # noqa: E402
 
 
@@ -52,9 +50,8 @@ def flops(fn, *args) -> float:
 
 def parts(cfg: Config, hp: HParams) -> list[dict]:
     """[{part, runs, gflop_each, gflop}] for one iteration of `cfg` (see the module docstring)."""
-    env = envs.make(cfg.env, cfg.max_episode_steps)
-    nets = Networks(cfg.hidden_sizes, env.action_size, env.discrete, cfg.shared_network,
-                    cfg.critic_hidden_sizes)
+    trainer = make_trainer(cfg)  # the env and networks training builds; nothing is compiled
+    env, nets = trainer.env, trainer.networks
     params = nets.init(jax.random.key(0), jnp.zeros((env.observation_size,), jnp.float32), hp)
     mb = cfg.batch_size // cfg.num_minibatches
 
@@ -105,7 +102,7 @@ def main(argv=None) -> int:
     if a.train_rate is not None and not 0 < a.train_rate < a.raw_rate:
         p.error(f"need 0 < --train-rate < --raw-rate, got {a.train_rate:g} and {a.raw_rate:g}")
     cfg_kw, hp_kw = BRAX_CONFIGS[a.env]
-    cfg = Config(env=a.env, total_env_steps=cfg_kw["num_envs"] * cfg_kw["num_steps"], **cfg_kw).validate()
+    cfg = Config(env=a.env, total_env_steps=cfg_kw["num_envs"] * cfg_kw["num_steps"], **cfg_kw)
     rows = parts(cfg, HParams.make(**hp_kw))
     total = sum(r["gflop"] for r in rows)
     result = {"env": a.env, "config": {k: cfg_kw[k] for k in sorted(cfg_kw)}, "batch": cfg.batch_size,
