@@ -28,6 +28,7 @@ from experiments.files import write_atomic
 from experiments.plan import Plan
 from experiments.runner import StateError
 from experiments.stats import mean_ci
+from ppo_jax import evaluation
 
 
 def _parse(argv):
@@ -55,14 +56,10 @@ def load_folder(folder: Path) -> tuple[dict, Plan]:
 
 
 def greedy(trainer):
-    """act(state, obs, hp) -> the policy's most likely action: the Gaussian's mean clipped to
-    the action range, or the categorical's argmax."""
-    import jax.numpy as jnp
-
+    """act(state, obs, hp) -> the policy's most likely action (`evaluation.greedy_action`)."""
     task = trainer.env.env
-    if task.discrete:
-        return lambda state, obs, hp: jnp.argmax(trainer.policy(state, obs, hp), axis=-1)
-    return lambda state, obs, hp: jnp.clip(trainer.policy(state, obs, hp)[0], task.action_low, task.action_high)
+    return lambda state, obs, hp: evaluation.greedy_action(
+        trainer.policy(state, obs, hp), task.discrete, task.action_low, task.action_high)
 
 
 def renderable(env_name: str) -> bool:
@@ -72,68 +69,18 @@ def renderable(env_name: str) -> bool:
     return envs.backend(env_name) == "mjx" and hasattr(envs.make(env_name).env, "set_state")
 
 
-class Episodes(NamedTuple):
-    """Totals of a batch of played episodes, each float32 [episodes]."""
-
-    returns: object
-    lengths: object
-    terminated: object  # 1 where the episode ended by termination, 0 where by the time limit
-    info: dict  # name -> the sum over the episode's steps of info[name]
-    start: dict  # name -> info[name] at reset
-
-
-class _Playing(NamedTuple):
-    t: object  # int32 [] steps played
-    env_state: object
-    alive: object  # float32 [episodes], 0 once an episode has ended
-    totals: Episodes
-    key: object  # the random actions' key
-
-
-def random_action(task, key, n: int):
-    """n actions uniform over the task's actions: [n] ints, or [n, action_size] in the control range."""
-    import jax
-
-    if task.discrete:
-        return jax.random.randint(key, (n,), 0, task.action_size)
-    return jax.random.uniform(key, (n, task.action_size), minval=task.action_low, maxval=task.action_high)
-
-
 def make_play(trainer, episodes: int, sums: tuple[str, ...] = (), starts: tuple[str, ...] = ()):
-    """play(state, hp, key, use_random=False) -> Episodes; vmappable over runs.
+    """play(state, hp, key, use_random=False) -> evaluation.Episodes; vmappable over runs.
 
-    Every episode runs on the unwrapped task until it terminates or reaches the time limit,
-    from the starts jax.random.split(key, episodes); steps after its end are masked out. The
-    policy is the greedy one, or uniform random actions where use_random (a traced bool).
-    sums / starts: names of the task's info to total over each episode / to keep from its reset.
+    `evaluation.play` on the unwrapped task with the trainer's time limit and the greedy policy
+    of (state, hp), or uniform random actions where use_random (a traced bool).
     """
-    import jax
-    import jax.numpy as jnp
-
     task, limit = trainer.env.env, trainer.env.max_episode_steps
     act = greedy(trainer)
 
     def play(state, hp, key, use_random=False):
-        def cond(c: _Playing):
-            return (c.t < limit) & jnp.any(c.alive > 0)
-
-        def body(c: _Playing):
-            key, now = jax.random.split(c.key)
-            action = jnp.where(use_random, random_action(task, now, episodes), act(state, c.env_state.obs, hp))
-            s = jax.vmap(task.step)(c.env_state, action)
-            live = c.alive > 0  # a finished episode's later steps may be NaN
-            add = lambda total, x: total + jnp.where(live, x, 0.0)
-            totals = c.totals._replace(
-                returns=add(c.totals.returns, s.reward), lengths=c.totals.lengths + c.alive,
-                terminated=add(c.totals.terminated, s.termination),
-                info={k: add(v, s.info[k]) for k, v in c.totals.info.items()})
-            return _Playing(c.t + 1, s, c.alive * (1 - s.termination), totals, key)
-
-        s = jax.vmap(task.reset)(jax.random.split(key, episodes))
-        zeros = jnp.zeros((episodes,), jnp.float32)
-        totals = Episodes(zeros, zeros, zeros, {k: zeros for k in sums}, {k: s.info[k] for k in starts})
-        start = _Playing(jnp.zeros((), jnp.int32), s, zeros + 1, totals, jax.random.fold_in(key, 1))
-        return jax.lax.while_loop(cond, body, start).totals
+        return evaluation.play(task, limit, lambda obs: act(state, obs, hp), key, episodes, use_random,
+                               sums, starts)
 
     return play
 

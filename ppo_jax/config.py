@@ -43,6 +43,9 @@ class Config:
     robust_grads: bool = False  # per-sample gradients at every step, so HParams.gmom can pick GMOM
     gmom_blocks: int = 8
     gmom_iterations: int = 100  # Weiszfeld iterations
+    eval_every: int = 0  # a deterministic evaluation every this many iterations (0: off)
+    eval_envs: int = 128  # episodes of each evaluation, one per fresh env
+    eval_steps: int | None = None  # an evaluation episode's step cap; None: the training's time limit
 
     @property
     def batch_size(self) -> int:
@@ -87,6 +90,15 @@ class Config:
                                  "shared_network=True the critic is a head on the shared torso")
         if not isinstance(self.tail_every, (int, np.integer)) or self.tail_every < 0:
             raise ValueError(f"Config.tail_every must be a whole number >= 0 (0: off), got {self.tail_every!r}")
+        for name, least in (("eval_every", 0), ("eval_envs", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+                raise ValueError(f"Config.{name} must be a whole number >= {least}, got {value!r}")
+        if self.eval_steps is not None and (isinstance(self.eval_steps, bool)
+                                            or not isinstance(self.eval_steps, (int, np.integer))
+                                            or self.eval_steps < 1):
+            raise ValueError(f"Config.eval_steps must be a whole number >= 1 or None (the time limit), "
+                             f"got {self.eval_steps!r}")
         if self.tail_every and not 8 <= self.tail_samples <= self.minibatch_size:
             raise ValueError(f"Config.tail_samples={self.tail_samples!r} must be in [8, {self.minibatch_size}] "
                              f"(the minibatch size) when the diagnostics are on")
@@ -197,6 +209,10 @@ class HParams:
         None (or None in a list of per-run values) stands for inf where the default is inf.
         """
         unknown = sorted(set(values) - set(_BY_NAME))
+        static = [k for k in unknown if k in {f.name for f in dataclasses.fields(Config)}]
+        if static:
+            raise ValueError(f"{static} are Config fields (static), not hyperparameters; set them on "
+                             "Config (on the command line: --config NAME=VALUE)")
         if unknown:
             raise ValueError(f"unknown hyperparameter(s) {unknown}; known: {list(_BY_NAME)}")
         merged = {f.name: f.default for f in FIELDS} | {k: _decode(k, v) for k, v in values.items()}

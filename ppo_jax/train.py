@@ -8,6 +8,11 @@ Normalization (baselines' VecNormalize, both switches traced): observation stati
 fixed during a rollout, the policy and value see clip((obs − mean)/std, ±10) with them, and
 after the rollout they absorb its raw observations; rewards are divided by the std of the
 running discounted return, whose statistics absorb the rollout's returns first.
+
+With `Config.eval_every`, every eval_every-th iteration ends with a deterministic evaluation
+of the updated policy (`evaluation.play` on `eval_envs` fresh envs), logged as `eval_return`
+and `eval_length` (NaN on the other iterations); its key is folded from the iteration's, so
+the training's numbers are the same with it on or off.
 """
 from __future__ import annotations
 
@@ -17,7 +22,7 @@ import jax
 import jax.numpy as jnp
 
 import envs
-from ppo_jax import advantages, heavy_tails, inner, losses, normalize, outer
+from ppo_jax import advantages, evaluation, heavy_tails, inner, losses, normalize, outer
 from ppo_jax.config import Config, HParams
 from ppo_jax.networks import POLICY_PARTS, VALUE_PARTS, Networks, log_prob
 from ppo_jax.rollout import rollout
@@ -100,6 +105,15 @@ def make_trainer(config: Config) -> Trainer:
     def policy(state, obs, hp):
         return nets.policy(state.params, normalize.normalize(state.obs_stats, obs, hp.norm_obs), hp)
 
+    eval_steps = config.eval_steps or env.max_episode_steps
+
+    def evaluate(state, key, hp, due):
+        act = lambda obs: evaluation.greedy_action(policy(state, obs, hp), env.discrete, env.action_low,
+                                                   env.action_high)
+        played = evaluation.play(env.env, eval_steps, act, key, config.eval_envs, run=due)
+        return {"eval_return": jnp.where(due, played.returns.mean(), jnp.nan),
+                "eval_length": jnp.where(due, played.lengths.mean(), jnp.nan)}
+
     def step(state: TrainState, hp):
         key, k_roll, k_update = jax.random.split(state.key, 3)
         params = state.params
@@ -160,6 +174,9 @@ def make_trainer(config: Config) -> Trainer:
         new_state = state.replace(params=new_params, opt_state=opt_state, outer_state=outer_state,
                                   env_state=env_state, obs_stats=obs_stats, return_stats=return_stats,
                                   returns=returns, beta=beta, key=key, iteration=state.iteration + 1)
+        if config.eval_every:
+            due = new_state.iteration % config.eval_every == 0
+            metrics |= evaluate(new_state, evaluation.eval_key(state.key), hp, due)
         return new_state, metrics
 
     def run(state, hp, num_iterations: int):

@@ -1,0 +1,91 @@
+"""The deterministic evaluation compiled into the training program (Config.eval_every)."""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from experiments import sweep
+from ppo_jax import Config, HParams, make_trainer, stack
+from ppo_jax.evaluation import eval_key
+
+TINY = Config(env="cartpole", num_envs=4, num_steps=8, num_minibatches=2, num_epochs=2,
+              total_env_steps=4 * 8 * 4, hidden_sizes=(16, 16), max_episode_steps=12)
+
+
+def _loop_episode(trainer, state, hp, key, cap):
+    """One greedy episode by hand: a Python loop of single-env steps, (return, length)."""
+    task = trainer.env.env
+    policy = jax.jit(lambda obs: trainer.policy(state, obs, hp))
+    step = jax.jit(task.step)
+    s, total, length = task.reset(key), 0.0, 0
+    for _ in range(cap):
+        dist = policy(s.obs)
+        action = jnp.argmax(dist) if task.discrete else jnp.clip(dist[0], task.action_low, task.action_high)
+        s = step(s, action)
+        total += float(s.reward)
+        length += 1
+        if float(s.termination) > 0:
+            break
+    return total, length
+
+
+@pytest.mark.parametrize("env, cap", [("cartpole", 40), ("pendulum", 25)])
+def test_in_program_evaluation_equals_a_step_by_step_loop(env, cap):
+    cfg = TINY.replace(env=env, max_episode_steps=None, eval_every=2, eval_envs=3, eval_steps=cap)
+    trainer = make_trainer(cfg)
+    hp = HParams.make(norm_obs=1.0)  # the normalizer the evaluation must use too
+    step = jax.jit(trainer.step)
+    s1, m1 = step(trainer.init(jax.random.key(3), hp), hp)
+    s2, m2 = step(s1, hp)
+    assert np.isnan(m1["eval_return"]) and np.isnan(m1["eval_length"])  # not due at iteration 1
+    episodes = [_loop_episode(trainer, s2, hp, k, cap) for k in jax.random.split(eval_key(s1.key), 3)]
+    returns, lengths = np.array(episodes).T
+    np.testing.assert_allclose(float(m2["eval_return"]), returns.mean(), rtol=1e-5)
+    np.testing.assert_allclose(float(m2["eval_length"]), lengths.mean(), rtol=1e-6)
+    if env == "cartpole":  # an untrained CartPole policy falls before the cap: the mask is exercised
+        assert lengths.min() < cap
+    else:
+        assert np.all(lengths == cap)
+
+
+def test_training_is_bitwise_the_same_with_evaluation_on_and_off(assert_trees_equal):
+    hp = stack([HParams.make(), HParams.make(lr=1e-3)])
+    keys = jax.vmap(jax.random.key)(np.arange(2, dtype=np.uint32))
+    off = jax.jit(jax.vmap(make_trainer(TINY).train))(keys, hp)
+    on = jax.jit(jax.vmap(make_trainer(TINY.replace(eval_every=2, eval_envs=5)).train))(keys, hp)
+    (off_state, off_m), (on_state, on_m) = off, on
+    assert set(on_m) - set(off_m) == {"eval_return", "eval_length"}
+    assert_trees_equal({k: on_m[k] for k in off_m}, off_m)
+    assert_trees_equal(on_state.params, off_state.params)
+    assert_trees_equal(on_state.env_state, off_state.env_state)
+    evaluated = np.isfinite(np.asarray(on_m["eval_return"]))
+    np.testing.assert_array_equal(evaluated, [[False, True, False, True]] * 2)
+    lengths = np.asarray(on_m["eval_length"])[evaluated]
+    assert np.all((lengths >= 1) & (lengths <= 12))  # within the training's time limit
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(eval_every=-1), "Config.eval_every must be a whole number >= 0, got -1"),
+    (dict(eval_every=2.5), "Config.eval_every must be a whole number >= 0, got 2.5"),
+    (dict(eval_every=True), "Config.eval_every must be a whole number >= 0, got True"),
+    (dict(eval_every=2, eval_envs=0), "Config.eval_envs must be a whole number >= 1, got 0"),
+    (dict(eval_steps=0), "Config.eval_steps must be a whole number >= 1 or None"),
+])
+def test_bad_evaluation_settings_are_refused(change, message):
+    with pytest.raises(ValueError, match=message):
+        TINY.replace(**change).validate()
+
+
+def test_the_cli_takes_eval_every_as_a_config_field_and_refuses_bad_values(capsys, monkeypatch):
+    def no_compile(*a, **k):
+        raise AssertionError("compiled despite bad input")
+
+    monkeypatch.setattr(jax, "jit", no_compile)
+    assert sweep.main(["outer_lr", "--preset", "tiny", "--config", "eval_every=-3"]) == 2
+    assert "Config.eval_every must be a whole number >= 0, got -3" in capsys.readouterr().err
+    assert sweep.main(["outer_lr", "--preset", "tiny", "--set", "eval_every=5"]) == 2
+    assert "['eval_every'] are Config fields (static)" in capsys.readouterr().err
+    p = sweep.plan_of(["outer_lr", "--preset", "tiny", "--config", "eval_every=5", "--config", "eval_envs=16"])
+    assert {(c.eval_every, c.eval_envs) for c in p.configs.values()} == {(5, 16)}
