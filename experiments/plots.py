@@ -9,8 +9,10 @@ from experiments.stats import forward_fill, mean_ci
 
 PLOT_TITLES = {"episode_return": "Episode return", "policy_loss": "Policy loss",
                "mean_reward": "Mean reward per step", "approx_kl_k3": "Approximate KL (k3)"}
+EVAL_TITLE = "Deterministic evaluation return"  # plot_eval_return.png, where the metrics have it
 AXIS_LABELS = {"episode_return": "episode return", "policy_loss": "policy loss",
-               "mean_reward": "mean reward per step", "approx_kl_k3": "approximate KL (k3)"}
+               "mean_reward": "mean reward per step", "approx_kl_k3": "approximate KL (k3)",
+               "eval_return": "evaluation return"}
 
 
 def steps_tick(x: float, _position=None) -> str:
@@ -30,8 +32,13 @@ def steps_axis(ax) -> None:
 
 
 def plot_metric(ax, name, metrics, groups, diverged):
+    """Mean and 95% interval of `name` per group; the evaluation only where it ran (dots)."""
     steps = np.asarray(metrics["env_steps"], dtype=float)
     values = forward_fill(metrics[name])
+    evaluated = name == "eval_return"
+    if evaluated:
+        ran = np.isfinite(np.asarray(metrics[name], dtype=float)).any(axis=0)
+        steps, values = steps[:, ran], values[:, ran]
     palette = colors(len(groups))
     for g, color in zip(groups, palette):
         keep = g.index[~diverged[g.index]]
@@ -39,12 +46,12 @@ def plot_metric(ax, name, metrics, groups, diverged):
             continue
         x = np.nanmean(steps[keep], axis=0)
         mean, low, high, _ = mean_ci(values[keep], axis=0)
-        ax.plot(x, mean, color=color, label=f"{g.label} (n={keep.size})")
+        ax.plot(x, mean, color=color, label=f"{g.label} (n={keep.size})", marker="." if evaluated else None)
         band = np.isfinite(low) & np.isfinite(high)
         ax.fill_between(x, np.where(band, low, mean), np.where(band, high, mean),
                         where=band, color=color, alpha=0.2 if len(groups) <= 6 else 0.1,
                         linewidth=0)
-    ax.set_title(PLOT_TITLES[name])
+    ax.set_title(EVAL_TITLE if evaluated else PLOT_TITLES[name])
     steps_axis(ax)
     ax.set_ylabel(AXIS_LABELS[name])
     ax.grid(alpha=0.3)
@@ -73,7 +80,7 @@ def write_plots(folder: Path, title, metrics, groups, diverged):
     font = "small" if n <= 10 else "x-small"
     heading = (title or "PPO sweep") + " — mean and 95% t-interval over seeds, diverged excluded"
     legend_cols = -(-n // 24)
-    for name in PLOT_TITLES:
+    for name in [*PLOT_TITLES, *(["eval_return"] if "eval_return" in metrics else [])]:
         fig = figure(7 + 2.5 * legend_cols * (n > 6), max(4.5, 0.2 * min(n, 24) + 1))
         ax = fig.add_subplot()
         plot_metric(ax, name, metrics, groups, diverged)

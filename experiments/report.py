@@ -18,7 +18,7 @@ import numpy as np
 from experiments import compare, plots
 from experiments.files import fsync_tree, replace_folder
 from experiments.preflight import strict_json
-from experiments.stats import diverged_metrics, divergence, final_stats, final_values, final_window
+from experiments.stats import diverged_metrics, divergence, final_stats, final_values, final_window, last_finite
 from experiments.tables import fmt, fmt_steps
 
 ID_COLUMNS = ("run", "seed", "variant", "env")
@@ -28,6 +28,7 @@ REQUIRED_METRICS = ("env_steps", "episode_return", "policy_loss", "approx_kl_k3"
                     "outer_lr", "outer_update_norm")
 REPORTED = {"episode_return": "final return", "policy_loss": "policy loss",
             "mean_reward": "mean reward", "approx_kl_k3": "approx KL (k3)"}
+EVAL_METRIC = "eval_return"  # the in-program evaluation's, where Config.eval_every is set
 HP_PREFIX = "hp_"  # swept hyperparameter columns: hp_outer_lr (σ0) vs the metric outer_lr (σ_k)
 INT_COLUMNS = ("run", "seed", "diverged")
 STR_COLUMNS = ("variant", "env")
@@ -152,6 +153,10 @@ def _env_summary(env, groups, steps, returns, finals, diverged, num_seeds) -> tu
 def _summary(title, runs, metrics, swept, groups, diverged, first_bad) -> str:
     num_iters = np.shape(metrics["env_steps"])[1]
     finals = {m: final_values(metrics[m]) for m in REPORTED}
+    reported = dict(REPORTED)
+    if EVAL_METRIC in metrics:  # the last evaluation, not a mean over the last iterations
+        finals[EVAL_METRIC] = last_finite(metrics[EVAL_METRIC])
+        reported[EVAL_METRIC] = "final eval return"
     envs = list(dict.fromkeys(str(r["env"]) for r in runs))
     seeds = {int(r["seed"]) for r in runs}
     last_steps = np.asarray(metrics["env_steps"], dtype=float)[:, -1]
@@ -163,10 +168,13 @@ def _summary(title, runs, metrics, swept, groups, diverged, first_bad) -> str:
              f"env steps per run: {fmt_steps(np.nanmax(last_steps))}",
              f"- final values: per-run mean over the last {final_window(num_iters)} logged "
              "iterations (last 10%, NaN returns ignored)",
+             *(["- final eval return: the mean return of the last in-program evaluation (the "
+                "policy's mean action or argmax, a full episode on each of Config.eval_envs fresh envs)"]
+               if EVAL_METRIC in metrics else []),
              "- intervals: 95% Student-t over seeds; diverged runs excluded",
              f"- swept: {', '.join(swept) if swept else 'nothing'}", ""]
 
-    stats = {g.label: {m: final_stats(finals[m][g.index[~diverged[g.index]]]) for m in REPORTED}
+    stats = {g.label: {m: final_stats(finals[m][g.index[~diverged[g.index]]]) for m in reported}
              for g in groups}
     steps = np.asarray(metrics["env_steps"], dtype=float)
     returns = np.asarray(metrics["episode_return"], dtype=float)
@@ -180,14 +188,14 @@ def _summary(title, runs, metrics, swept, groups, diverged, first_bad) -> str:
     for variant in dict.fromkeys(g.variant for g in groups):
         members = [g for g in groups if g.variant == variant]
         env_col = ["env"] if len(envs) > 1 else []
-        head = [*env_col, *swept, "n seeds", "diverged", *REPORTED.values()]
+        head = [*env_col, *swept, "n seeds", "diverged", *reported.values()]
         lines += [f"## {variant}", "", "| " + " | ".join(head) + " |",
                   "|" + "---|" * len(head)]
         for g in members:
             n = int((~diverged[g.index]).sum())
             cells = [*([g.env] if env_col else []), *(fmt(v) for v in g.point),
                      str(n), str(len(g.index) - n),
-                     *(_cell(*stats[g.label][m], n) for m in REPORTED)]
+                     *(_cell(*stats[g.label][m], n) for m in reported)]
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
 

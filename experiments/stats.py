@@ -7,8 +7,9 @@ import math
 import numpy as np
 
 LOSS_METRICS = ("policy_loss", "value_loss", "approx_kl_k3", "entropy")
-# NaN by design: no episode ended in the iteration, or a heavy-tail diagnostic off its schedule
-MAY_BE_NAN = ("episode_return", "episode_length")
+# NaN by design: no episode ended in the iteration, no evaluation was due, or a heavy-tail
+# diagnostic off its schedule
+MAY_BE_NAN = ("episode_return", "episode_length", "eval_return", "eval_length")
 MAY_BE_NAN_PREFIX = "tail_"
 
 # Two-sided 95% Student-t critical values t(0.975, df), df = 1..30.
@@ -115,6 +116,11 @@ def diverged_metrics(metrics: dict[str, np.ndarray], run: int) -> list[str]:
     """The metrics that turned non-finite in run `run`, the first to do so first (then by name)."""
     first = {k: int(b[run].argmax()) for k, b in _nonfinite(metrics).items() if b[run].any()}
     return sorted(first, key=lambda k: (first[k], k))
+
+
+def last_finite(x: np.ndarray) -> np.ndarray:
+    """Each row's last finite value, NaN where it has none; x float [R, I] -> [R]."""
+    return forward_fill(x)[:, -1]
 
 
 def forward_fill(x: np.ndarray) -> np.ndarray:

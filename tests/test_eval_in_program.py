@@ -89,3 +89,22 @@ def test_the_cli_takes_eval_every_as_a_config_field_and_refuses_bad_values(capsy
     assert "['eval_every'] are Config fields (static)" in capsys.readouterr().err
     p = sweep.plan_of(["outer_lr", "--preset", "tiny", "--config", "eval_every=5", "--config", "eval_envs=16"])
     assert {(c.eval_every, c.eval_envs) for c in p.configs.values()} == {(5, 16)}
+
+
+def test_the_run_folder_shows_the_evaluation(tmp_path):
+    from experiments import report
+
+    runs = [{"run": r, "seed": r, "variant": "ppo", "env": "cartpole"} for r in range(2)]
+    iters = 6
+    metrics = {k: np.ones((2, iters)) for k in report.REQUIRED_METRICS}
+    metrics["env_steps"] = np.tile(100.0 * np.arange(1, iters + 1), (2, 1))
+    evals = np.full((2, iters), np.nan)
+    evals[:, 2::3] = [[5.0, 7.0], [9.0, 11.0]]  # iterations 3 and 6; the last ones are 7 and 11
+    metrics |= {"eval_return": evals, "eval_length": evals}
+    folder = report.write_run_folder(tmp_path / "run", {}, runs, metrics, [])
+    summary = (folder / "summary.md").read_text()
+    assert "| n seeds | diverged | final return | policy loss | mean reward | approx KL (k3) | final eval return |" in summary
+    assert "| 2 | 0 | 1 [1, 1] | 1 [1, 1] | 1 [1, 1] | 1 [1, 1] | 9 [-3.706, 21.71] |" in summary
+    assert (folder / "plot_eval_return.png").stat().st_size > 0
+    rows = report.load_run_folder(folder)["rows"]
+    np.testing.assert_array_equal(rows["eval_return"], evals.ravel())
