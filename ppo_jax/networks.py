@@ -1,9 +1,9 @@
 """Actor and critic networks and the policy distributions they parameterize.
 
 Parameters are a dict of named parts: separate networks {"actor", "critic"}; a shared
-torso {"shared", "actor", "critic"} where "actor" and "critic" are then linear heads. Two
-switches are traced hyperparameters: `tanh` (1: tanh hidden activations, 0: ReLU) and
-`ortho_init` (1: orthogonal init, gains √2 hidden, 0.01 policy head, 1 value head; 0: flax's
+torso {"shared", "actor", "critic"} where "actor" and "critic" are then linear heads. Three
+switches are traced hyperparameters: `tanh` (1: tanh hidden activations, 0: ReLU), `silu`
+(1: SiLU, over either) and `ortho_init` (1: orthogonal init, gains √2 hidden, 0.01 policy head, 1 value head; 0: flax's
 default LeCun-normal init). Observations are normalized before they reach these functions.
 """
 from __future__ import annotations
@@ -47,10 +47,10 @@ class MLP(nn.Module):
         return orthogonal(gain) if self.orthogonal else nn.initializers.lecun_normal()
 
     @nn.compact
-    def __call__(self, x, tanh):
+    def __call__(self, x, tanh, silu=0.0):
         for width in self.hidden_sizes:
             x = nn.Dense(width, kernel_init=self._init(np.sqrt(2)))(x)
-            x = jnp.where(tanh > 0, nn.tanh(x), nn.relu(x))
+            x = jnp.where(silu > 0, nn.silu(x), jnp.where(tanh > 0, nn.tanh(x), nn.relu(x)))
         if self.out_size:
             x = nn.Dense(self.out_size, kernel_init=self._init(self.head_gain))(x)
         return x
@@ -85,12 +85,12 @@ class Networks:
             params = {}
             feats = obs
             if torso is not None:
-                params["shared"] = torso.init(k_torso, obs, hp.tanh)
-                feats = torso.apply(params["shared"], obs, hp.tanh)
-            params["actor"] = actor.init(k_actor, feats, hp.tanh)
+                params["shared"] = torso.init(k_torso, obs, hp.tanh, hp.silu)
+                feats = torso.apply(params["shared"], obs, hp.tanh, hp.silu)
+            params["actor"] = actor.init(k_actor, feats, hp.tanh, hp.silu)
             if not self.discrete:
                 params["actor"]["log_std"] = jnp.zeros((self.action_size,), jnp.float32)
-            params["critic"] = critic.init(k_critic, feats, hp.tanh)
+            params["critic"] = critic.init(k_critic, feats, hp.tanh, hp.silu)
             return params
 
         ortho, lecun = build(True), build(False)
@@ -98,12 +98,12 @@ class Networks:
 
     def _features(self, params, obs, hp):
         torso = self._nets[True][0]
-        return obs if torso is None else torso.apply(params["shared"], obs, hp.tanh)
+        return obs if torso is None else torso.apply(params["shared"], obs, hp.tanh, hp.silu)
 
     def _head(self, part, params, feats, hp):
         net = self._nets[True][1 if part == "actor" else 2]
         p = {k: v for k, v in params[part].items() if k != "log_std"}
-        return net.apply(p, feats, hp.tanh)
+        return net.apply(p, feats, hp.tanh, hp.silu)
 
     def policy(self, params, obs, hp):
         out = self._head("actor", params, self._features(params, obs, hp), hp)

@@ -38,6 +38,7 @@ def normalize(stats: RunningStats, x, on, clip: float = 10.0):
     return jnp.where(on > 0, z, x)
 
 
-def scale_rewards(stats: RunningStats, rewards, on, clip: float = 10.0):
-    """clip(r/√(var + 1e-8), ±clip) where on=1, var that of the running discounted return."""
-    return jnp.where(on > 0, jnp.clip(rewards / jnp.sqrt(stats.var + 1e-8), -clip, clip), rewards)
+def scale_rewards(stats: RunningStats, rewards, on, constant=1.0, clip: float = 10.0):
+    """clip(r/√(var + 1e-8), ±clip) where on=1 (var that of the running discounted return),
+    else r; then times `constant` (Brax's reward_scaling)."""
+    return jnp.where(on > 0, jnp.clip(rewards / jnp.sqrt(stats.var + 1e-8), -clip, clip), rewards) * constant

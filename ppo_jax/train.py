@@ -124,7 +124,7 @@ def make_trainer(config: Config) -> Trainer:
         obs, final_obs = norm(traj.obs), norm(traj.final_obs)
         obs_stats = normalize.update(state.obs_stats, traj.obs.reshape(-1, env.observation_size))
         return_stats = normalize.update(state.return_stats, traj.disc_return.reshape(-1))
-        rewards = normalize.scale_rewards(return_stats, traj.reward, hp.scale_reward)
+        rewards = normalize.scale_rewards(return_stats, traj.reward, hp.scale_reward, hp.reward_scale)
 
         values = nets.value(params, obs, hp)
         next_values = nets.value(params, final_obs, hp)
