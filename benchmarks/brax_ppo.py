@@ -33,8 +33,12 @@ def _replicate(value, devices):
     return jax.tree.map(lambda a: jnp.stack([jnp.asarray(a)] * len(devices)), value)
 
 
-def run(env: str, steps: int) -> dict:
-    """One Brax PPO run of `steps` env steps; returns its rates, wall-clock and evaluation curve."""
+def run(env: str, steps: int, settings: dict | None = None) -> dict:
+    """One Brax PPO run of `steps` env steps; returns its rates, wall-clock and evaluation curve.
+
+    settings: Brax's `train` arguments (default SETTINGS[env]); curve: (env steps, eval
+    return) at each evaluation, reached `times_s` seconds after the call started.
+    """
     from brax import envs as brax_envs
     from brax.training.agents.ppo import train as ppo_train
 
@@ -47,13 +51,15 @@ def run(env: str, steps: int) -> dict:
         curve.append((int(step), float(metrics.get("eval/episode_reward", float("nan")))))
         print(f"  {env} step {step:,} eval return {curve[-1][1]:.1f} at {times[-1] - t0:.1f} s", flush=True)
 
+    settings = SETTINGS[env] if settings is None else settings
     task = brax_envs.get_environment(env, backend="mjx")
     t0 = time.perf_counter()
-    ppo_train.train(environment=task, num_timesteps=steps, progress_fn=progress, **SETTINGS[env])
+    ppo_train.train(environment=task, num_timesteps=steps, progress_fn=progress, **settings)
     wall_s = time.perf_counter() - t0
     steady = (curve[-1][0] - curve[0][0]) / (times[-1] - times[0]) if len(curve) > 1 else float("nan")
     return {"env": env, "steps": steps, "wall_s": wall_s, "steady_env_steps_per_s": steady,
-            "final_eval_return": curve[-1][1], "curve": curve, "settings": SETTINGS[env]}
+            "final_eval_return": curve[-1][1], "curve": curve, "times_s": [t - t0 for t in times],
+            "settings": settings}
 
 
 def main(argv=None) -> int:

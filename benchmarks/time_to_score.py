@@ -1,0 +1,230 @@
+"""Wall-clock to Brax PPO's score: Brax PPO and ppo_jax at Brax's config, one card, one call.
+
+    python -m benchmarks.time_to_score [--env brax_ant] [--steps 20000000] [--seeds 1,3,8]
+                                       [--evals 21] [--tiny] [--out DIR]
+
+Brax PPO runs first, with its deterministic evaluation (`deterministic_eval=True`, 128 envs,
+1000 steps) `--evals` times; its final eval return is the score. Then ppo_jax at
+`throughput.BRAX_CONFIGS[env]` with the same protocol in the program (`Config.eval_every`, 128
+envs, 1000 steps), one run and then each count of `--seeds` vmapped in one program, trained in
+chunks of eval_every iterations so that every evaluation has a host-side time. For each:
+  time_to_score_s         from the run's start (compile included) to the first evaluation at
+                          or above the score; for vmapped seeds, per seed, the mean over seeds
+                          and the last seed to get there;
+  steady_time_to_score_s  the same from the end of the compile;
+  returns_at              the eval return nearest 5M, 10M and 20M env steps (with its step);
+  eval_s                  one evaluation alone (ppo_jax; timed apart after training), so the
+                          evaluations' share of the wall-clock can be taken out.
+Writes time_to_score.json and time_to_score.md to --out. `--tiny` shrinks every setting (a few
+thousand steps on 16 envs) so the whole path runs on a CPU.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+import envs
+from benchmarks import brax_ppo
+from benchmarks.throughput import BRAX_CONFIGS
+from experiments.files import library_versions, write_atomic
+from experiments.preflight import strict_json
+from ppo_jax import Config, HParams, evaluation, make_trainer, stack
+
+MILESTONES = (5_000_000, 10_000_000, 20_000_000)
+EVAL = dict(eval_envs=128, eval_steps=1000)  # Brax's protocol
+TINY_PPO = dict(num_envs=16, num_steps=10, num_minibatches=4, num_epochs=2, hidden_sizes=(32, 32),
+                critic_hidden_sizes=(32, 32), eval_envs=8, eval_steps=50)
+TINY_BRAX = dict(num_envs=16, batch_size=16, num_minibatches=4, unroll_length=5, num_updates_per_batch=2,
+                 num_eval_envs=8, episode_length=50)
+
+
+def first_reach(steps, times, returns, score) -> dict:
+    """{step, s} of the first evaluation at or above `score`; Nones where none is. [evals] each."""
+    hit = np.flatnonzero(np.asarray(returns) >= score)
+    if hit.size == 0:
+        return {"step": None, "s": None}
+    return {"step": int(steps[hit[0]]), "s": float(times[hit[0]])}
+
+
+def returns_at(steps, returns, milestones) -> dict:
+    """{milestone: {step, return}} of the evaluation nearest each milestone not beyond the last."""
+    steps = np.asarray(steps, dtype=float)
+    out = {}
+    for m in milestones:
+        if m > steps[-1] * 1.05:
+            continue
+        i = int(np.argmin(np.abs(steps - m)))
+        out[str(m)] = {"step": int(steps[i]), "return": float(np.asarray(returns)[i])}
+    return out
+
+
+def brax_row(env: str, steps: int, evals: int, tiny: bool) -> dict:
+    """Brax PPO's run with its deterministic evaluation; its score is the last eval return."""
+    name = env.removeprefix("brax_")
+    base = brax_ppo.SETTINGS.get(name, brax_ppo.SETTINGS["ant"])
+    settings = {**base, "num_evals": evals, "deterministic_eval": True, "num_eval_envs": 128,
+                "episode_length": 1000, **(TINY_BRAX if tiny else {})}
+    row = brax_ppo.run(name, steps, settings)
+    steps_, returns = zip(*row["curve"])
+    row["time_to_score_s"] = first_reach(steps_, row["times_s"], returns, row["final_eval_return"])["s"]
+    row["returns_at"] = returns_at(steps_, returns, MILESTONES)
+    return row
+
+
+def ppo_config(env: str, steps: int, evals: int, tiny: bool) -> tuple[Config, HParams]:
+    """Brax's config with its evaluation every ~steps/(evals − 1) env steps; the run rounded up to
+    whole chunks of eval_every iterations."""
+    cfg_kw, hp_kw = BRAX_CONFIGS.get(env, BRAX_CONFIGS["brax_ant"])
+    cfg = Config(env=env, **{**cfg_kw, **EVAL, **(TINY_PPO if tiny else {})})
+    every = max(1, round(steps / max(evals - 1, 1) / cfg.batch_size))
+    chunks = -(-steps // (every * cfg.batch_size))
+    return cfg.replace(eval_every=every, total_env_steps=chunks * every * cfg.batch_size).validate(), \
+        HParams.make(**hp_kw)
+
+
+def ppo_row(cfg: Config, hp: HParams, seeds: int, score: float, t_call: float) -> dict:
+    """ppo_jax's `seeds` runs vmapped, in chunks of eval_every iterations, timed per chunk."""
+    t0 = time.perf_counter()
+    trainer = make_trainer(cfg)
+    setup_s = time.perf_counter() - t0
+    hps = stack([hp] * seeds)
+    keys = jax.vmap(jax.random.key)(np.arange(seeds, dtype=np.uint32))
+    t0 = time.perf_counter()
+    state = jax.jit(jax.vmap(trainer.init))(keys, hps)
+    run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None)), static_argnums=2, donate_argnums=0)
+    compiled = run.lower(state, hps, cfg.eval_every).compile()
+    compile_s = time.perf_counter() - t0
+    steps, times, returns = [], [], []
+    for _ in range(cfg.num_iterations // cfg.eval_every):
+        state, m = compiled(state, hps)
+        m = jax.device_get(m)
+        times.append(time.perf_counter() - t0)
+        steps.append(int(m["env_steps"][0, -1]))
+        returns.append(np.asarray(m["eval_return"][:, -1], dtype=float))
+    wall_s = time.perf_counter() - t0
+    returns = np.stack(returns)  # [evals, seeds]
+    times = np.asarray(times)
+    per_seed = [first_reach(steps, times, returns[:, j], score)["s"] for j in range(seeds)]
+    mean = returns.mean(axis=1)
+    eval_s = eval_seconds(trainer, state, hps, cfg)
+    steady = lambda s: None if s is None else s - compile_s
+    reached = [s for s in per_seed if s is not None]
+    all_s = max(reached) if len(reached) == seeds else None
+    return {"seeds": seeds, "setup_s": setup_s, "compile_s": compile_s, "wall_s": wall_s,
+            "steady_env_steps_per_s": seeds * (steps[-1] - steps[0]) / max(times[-1] - times[0], 1e-9)
+            if len(steps) > 1 else None,
+            "eval_s": eval_s, "evaluations": len(steps),
+            "time_to_score_s": {"per_seed": per_seed, "mean_of_seeds": first_reach(steps, times, mean, score)["s"],
+                                "all_seeds": all_s},
+            "steady_time_to_score_s": {"per_seed": [steady(s) for s in per_seed], "all_seeds": steady(all_s)},
+            "returns_at": returns_at(steps, mean, MILESTONES),
+            "final_eval_return": {"mean": float(mean[-1]), "per_seed": returns[-1].tolist()},
+            "curve": {"steps": steps, "times_s": times.tolist(), "eval_return": returns.tolist()},
+            "started_after_s": t0 - t_call}
+
+
+def eval_seconds(trainer, state, hps, cfg: Config) -> float:
+    """Seconds of one in-program evaluation of every run, compiled and timed apart (best of 2)."""
+    limit = cfg.eval_steps or trainer.env.max_episode_steps
+    env = trainer.env
+
+    def one(s, hp, key):
+        act = lambda obs: evaluation.greedy_action(trainer.policy(s, obs, hp), env.discrete, env.action_low,
+                                                   env.action_high)
+        return evaluation.play(env.env, limit, act, key, cfg.eval_envs).returns
+
+    play = jax.jit(jax.vmap(one, in_axes=(0, 0, None)))
+    jax.block_until_ready(play(state, hps, jax.random.key(0)))
+    best = float("inf")
+    for k in (1, 2):
+        t = time.perf_counter()
+        jax.block_until_ready(play(state, hps, jax.random.key(k)))
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def _markdown(result: dict) -> str:
+    b = result["brax_ppo"]
+    lines = [f"# Time to Brax PPO's score, {result['env']} on {result['device_kind']} ({result['date']})", "",
+             f"Score: Brax PPO's final deterministic eval return, {b['final_eval_return']:.1f} at "
+             f"{b['steps']:,} steps.", "",
+             "| run | wall s | compile s | time to score s | steady time to score s | eval s | final eval return |",
+             "|---|---|---|---|---|---|---|",
+             f"| Brax PPO | {b['wall_s']:.1f} | — | {_s(b['time_to_score_s'])} | — | — | {b['final_eval_return']:.1f} |"]
+    for r in result["ppo_jax"]:
+        t, st = r["time_to_score_s"], r["steady_time_to_score_s"]
+        lines.append(f"| ppo_jax × {r['seeds']} | {r['wall_s']:.1f} | {r['compile_s']:.1f} | {_s(t['all_seeds'])} "
+                     f"(mean of seeds: {_s(t['mean_of_seeds'])}) | {_s(st['all_seeds'])} | {r['eval_s']:.3f} | "
+                     f"{r['final_eval_return']['mean']:.1f} |")
+    lines += ["", "| run | " + " | ".join(f"return at {m / 1e6:g}M" for m in MILESTONES) + " |",
+              "|---|" + "---|" * len(MILESTONES)]
+    for name, at in [("Brax PPO", b["returns_at"])] + [(f"ppo_jax × {r['seeds']}", r["returns_at"])
+                                                       for r in result["ppo_jax"]]:
+        cells = [f"{at[str(m)]['return']:.1f} ({at[str(m)]['step']:,})" if str(m) in at else "—" for m in MILESTONES]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _s(x) -> str:
+    return "not reached" if x is None else f"{x:.1f}"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--env", default="brax_ant", help="a Brax task of ours: brax_ant, brax_humanoid, brax_hopper, ...")
+    p.add_argument("--steps", type=int, default=20_000_000, help="env steps of every run")
+    p.add_argument("--seeds", default="1,3,8", help="ppo_jax seed counts, each one vmapped program")
+    p.add_argument("--evals", type=int, default=21, help="evaluations per run, the first at step 0 for Brax")
+    p.add_argument("--tiny", action="store_true", help="tiny settings for a CPU smoke run")
+    p.add_argument("--out", default=os.environ.get("OUT") or "runs/benchmarks")
+    a = p.parse_args(argv)
+    if not a.env.startswith("brax_"):
+        p.error(f"--env {a.env}: needs one of Brax's tasks (brax_ant, brax_humanoid, ...), which Brax PPO also runs")
+    if a.steps < 1 or a.evals < 2:
+        p.error(f"--steps must be >= 1 and --evals >= 2, got {a.steps} and {a.evals}")
+    try:
+        seeds = [int(s) for s in a.seeds.split(",")]
+    except ValueError:
+        p.error(f"--seeds {a.seeds}: whole numbers separated by commas")
+    if any(s < 1 for s in seeds):
+        p.error(f"--seeds {a.seeds}: each count must be >= 1")
+    cfg, hp = ppo_config(a.env, a.steps, a.evals, a.tiny)  # refused here, before anything compiles
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t_call = time.perf_counter()
+    result = {"env": a.env, "device_kind": jax.devices()[0].device_kind, "versions": library_versions(),
+              "date": datetime.date.today().isoformat(), "args": vars(a), "xla_flags": os.environ.get("XLA_FLAGS"),
+              "config": {k: getattr(cfg, k) for k in ("num_envs", "num_steps", "num_minibatches", "num_epochs",
+                                                      "total_env_steps", "eval_every", "eval_envs", "eval_steps")},
+              "hparams": hp.to_json()}
+
+    def save():
+        write_atomic(out / "time_to_score.json", strict_json(result, indent=1))
+        if "ppo_jax" in result:
+            write_atomic(out / "time_to_score.md", _markdown(result))
+
+    result["brax_ppo"] = brax_row(a.env, a.steps, a.evals, a.tiny)
+    save()
+    score = result["brax_ppo"]["final_eval_return"]
+    print(f"BRAX_PPO score {score:.1f}, reached at {_s(result['brax_ppo']['time_to_score_s'])} s", flush=True)
+    result["ppo_jax"] = []
+    for n in seeds:
+        result["ppo_jax"].append(ppo_row(cfg, hp, n, score, t_call))
+        r = result["ppo_jax"][-1]
+        print(f"PPO_JAX × {n}: final eval return {r['final_eval_return']['mean']:.1f}, time to score "
+              f"{_s(r['time_to_score_s']['all_seeds'])} s (compile {r['compile_s']:.1f} s, one evaluation "
+              f"{r['eval_s']:.3f} s)", flush=True)
+        save()
+    print(_markdown(result))
+    return 0
+
+
+if __name__ == "__main__":
+    envs.configure_xla()
+    raise SystemExit(main())
