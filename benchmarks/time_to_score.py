@@ -88,7 +88,7 @@ def ppo_config(env: str, steps: int, evals: int, tiny: bool) -> tuple[Config, HP
         HParams.make(**hp_kw)
 
 
-def ppo_row(cfg: Config, hp: HParams, seeds: int, score: float, t_call: float) -> dict:
+def ppo_row(cfg: Config, hp: HParams, seeds: int, score: float) -> dict:
     """ppo_jax's `seeds` runs vmapped, in chunks of eval_every iterations, timed per chunk."""
     t0 = time.perf_counter()
     trainer = make_trainer(cfg)
@@ -125,8 +125,7 @@ def ppo_row(cfg: Config, hp: HParams, seeds: int, score: float, t_call: float) -
             "steady_time_to_score_s": {"per_seed": [steady(s) for s in per_seed], "all_seeds": steady(all_s)},
             "returns_at": returns_at(steps, mean, MILESTONES),
             "final_eval_return": {"mean": float(mean[-1]), "per_seed": returns[-1].tolist()},
-            "curve": {"steps": steps, "times_s": times.tolist(), "eval_return": returns.tolist()},
-            "started_after_s": t0 - t_call}
+            "curve": {"steps": steps, "times_s": times.tolist(), "eval_return": returns.tolist()}}
 
 
 def eval_seconds(trainer, state, hps, cfg: Config) -> float:
@@ -197,7 +196,6 @@ def main(argv=None) -> int:
     cfg, hp = ppo_config(a.env, a.steps, a.evals, a.tiny)  # refused here, before anything compiles
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    t_call = time.perf_counter()
     result = {"env": a.env, "device_kind": jax.devices()[0].device_kind, "versions": library_versions(),
               "date": datetime.date.today().isoformat(), "args": vars(a), "xla_flags": os.environ.get("XLA_FLAGS"),
               "config": {k: getattr(cfg, k) for k in ("num_envs", "num_steps", "num_minibatches", "num_epochs",
@@ -215,7 +213,7 @@ def main(argv=None) -> int:
     print(f"BRAX_PPO score {score:.1f}, reached at {_s(result['brax_ppo']['time_to_score_s'])} s", flush=True)
     result["ppo_jax"] = []
     for n in seeds:
-        result["ppo_jax"].append(ppo_row(cfg, hp, n, score, t_call))
+        result["ppo_jax"].append(ppo_row(cfg, hp, n, score))
         r = result["ppo_jax"][-1]
         print(f"PPO_JAX × {n}: final eval return {r['final_eval_return']['mean']:.1f}, time to score "
               f"{_s(r['time_to_score_s']['all_seeds'])} s (compile {r['compile_s']:.1f} s, one evaluation "
