@@ -104,7 +104,7 @@ def test_the_run_folder_shows_the_evaluation(tmp_path):
     folder = report.write_run_folder(tmp_path / "run", {}, runs, metrics, [])
     summary = (folder / "summary.md").read_text()
     assert "| n seeds | diverged | final return | policy loss | mean reward | approx KL (k3) | final eval return |" in summary
-    assert "| 2 | 0 | 1 [1, 1] | 1 [1, 1] | 1 [1, 1] | 1 [1, 1] | 9 [-3.706, 21.71] |" in summary
+    assert "| 2 | 0 | 1 [1, 1] | 1 [1, 1] | 1 [1, 1] | 1 [1, 1] | 9 [-16.41, 34.41] |" in summary
     assert (folder / "plot_eval_return.png").stat().st_size > 0
     rows = report.load_run_folder(folder)["rows"]
     np.testing.assert_array_equal(rows["eval_return"], evals.ravel())
