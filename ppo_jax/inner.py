@@ -9,6 +9,9 @@ KLE-Stop (kl_mode 1) makes no further policy updates on this batch and KLE-Rollb
 that epoch. In both, the value network keeps training for the rest of the K epochs, as in
 spinningup, whose early stopping acts on the policy only. With a shared torso, the torso
 counts as policy.
+With an `axis_name` (one run over several devices, `ppo_jax.multi_device`), every device
+holds the whole batch and takes the same shuffles, trains on its equal share of each
+minibatch, and the gradients, loss metrics and early-stopping KL are averaged over devices.
 """
 from __future__ import annotations
 
@@ -63,12 +66,13 @@ def init_opt_state(params, hp) -> dict:
     return {g: txs[g].init(p) for g, p in split_groups(params).items()}
 
 
-def make_loss_fn(nets, kl_estimator: str):
-    """loss(params, batch, hp, beta) -> (loss, metrics)."""
+def make_loss_fn(nets, kl_estimator: str, axis_name: str | None = None):
+    """loss(params, batch, hp, beta) -> (loss, metrics); with `axis_name`, of a device's share
+    of a minibatch (`losses.ppo_loss`)."""
     def loss_fn(params, batch: Batch, hp, beta):
         dist = nets.policy(params, batch.obs, hp)
         value = nets.value(params, batch.obs, hp)
-        return losses.ppo_loss(dist, value, batch, hp, beta, nets.discrete, kl_estimator)
+        return losses.ppo_loss(dist, value, batch, hp, beta, nets.discrete, kl_estimator, axis_name)
     return loss_fn
 
 
@@ -96,7 +100,8 @@ def tail_probe(loss_fn, log_ratio_fn, params, probe: Batch, hp, beta, key) -> di
 
 def inner_update(loss_fn, txs, params, opt_state, batch: Batch, key, hp, beta,
                  num_epochs: int, num_minibatches: int, *, gmom_blocks: int = 0,
-                 gmom_iterations: int = 100, tail_samples: int = 0, log_ratio_fn=None):
+                 gmom_iterations: int = 100, tail_samples: int = 0, log_ratio_fn=None,
+                 axis_name: str | None = None):
     """Run the epochs; returns (θ*, opt_state, metrics).
 
     batch: N = num_minibatches × minibatch-size samples, reshuffled each epoch. metrics are
@@ -107,17 +112,25 @@ def inner_update(loss_fn, txs, params, opt_state, batch: Batch, key, hp, beta,
     tail_samples > 0: `tail_probe` at the start of each epoch (the policy frozen) on the first
     tail_samples samples of its first minibatch; metrics["tails"] holds each statistic [num_epochs]
     (epoch 0 on-policy, the rest off-policy; NaN beyond the budget K).
+    axis_name: `batch` is the whole batch on every device of that mesh axis, `loss_fn` one
+    made with the same axis_name; each device steps on its share of every minibatch, the
+    minibatch size a multiple of the device count. The results are the same on every device.
     """
     grad_fn = jax.value_and_grad(loss_fn, has_aux=True)
     n = batch.obs.shape[0]
     clip = optax.clip_by_global_norm(jnp.where(hp.clip_grad > 0, hp.max_grad_norm, jnp.inf))
     budget = hp.epochs
+    mean = (lambda x: x) if axis_name is None else (lambda x: jax.lax.pmean(x, axis_name))
 
     def minibatch_step(carry: Learner, mb, on):
         params, opt_state = carry.params, carry.opt_state
         (_, metrics), grads = grad_fn(params, mb, hp, beta)
+        grads, metrics = mean(grads), mean(metrics)
         if gmom_blocks:
-            per = split_groups(per_sample.grads(loss_fn, params, mb, hp, beta))
+            per = per_sample.grads(loss_fn, params, mb, hp, beta, axis_name)
+            if axis_name is not None:
+                per = jax.lax.all_gather(per, axis_name, axis=0, tiled=True)
+            per = split_groups(per)
             robust_grads = join_groups({g: robust.gmom_tree(v, gmom_blocks, gmom_iterations) for g, v in per.items()})
             grads = _where(hp.gmom > 0, robust_grads, grads)
         grads = split_groups(grads)
@@ -138,11 +151,17 @@ def inner_update(loss_fn, txs, params, opt_state, batch: Batch, key, hp, beta,
         in_budget = (index < budget).astype(jnp.float32)
         on = {"policy": in_budget * (1.0 - carry.stopped), "value": in_budget}
         perm = jax.random.permutation(epoch_key, n)
-        minibatches = jax.tree.map(
-            lambda x: x[perm].reshape((num_minibatches, n // num_minibatches) + x.shape[1:]), batch)
+        if axis_name is None:
+            minibatches = jax.tree.map(
+                lambda x: x[perm].reshape((num_minibatches, n // num_minibatches) + x.shape[1:]), batch)
+        else:
+            devices = jax.lax.axis_size(axis_name)
+            share = perm.reshape(num_minibatches, devices, n // (num_minibatches * devices))
+            share = jnp.take(share, jax.lax.axis_index(axis_name), axis=1)
+            minibatches = jax.tree.map(lambda x: x[share], batch)
         tails = {}
         if tail_samples:
-            probe = jax.tree.map(lambda x: x[0, :tail_samples], minibatches)
+            probe = jax.tree.map(lambda x: x[perm[:tail_samples]], batch)
             tails = tail_probe(loss_fn, log_ratio_fn, params, probe, hp, beta, jax.random.fold_in(epoch_key, 1))
             tails = {k: jnp.where(in_budget > 0, v, jnp.nan) for k, v in tails.items()}
         trained, metrics = jax.lax.scan(
@@ -150,7 +169,7 @@ def inner_update(loss_fn, txs, params, opt_state, batch: Batch, key, hp, beta,
         new_params, new_opt = trained.params, trained.opt_state
 
         last = jax.tree.map(lambda x: x[-1], minibatches)
-        kl = loss_fn(new_params, last, hp, beta)[1]["kl"]
+        kl = mean(loss_fn(new_params, last, hp, beta)[1]["kl"])
         crossed = (on["policy"] > 0) & (hp.kl_mode > 0) & (kl > hp.kl_target)
         rollback = crossed & (hp.kl_mode == 2)
         groups, old = split_groups(new_params), split_groups(params)

@@ -1,6 +1,7 @@
 """PPO's losses as pure functions returning (loss, metrics)."""
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 
 from ppo_jax import networks
@@ -26,9 +27,17 @@ def value_loss(value, old_value, target, clip_eps, clip):
     return 0.5 * jnp.mean(jnp.where(clip > 0, clipped, plain))
 
 
-def normalize(x, on):
-    """(x − mean)/(std + 1e-8) where on=1, else x."""
-    return jnp.where(on > 0, (x - x.mean()) / (x.std() + 1e-8), x)
+def normalize(x, on, axis_name: str | None = None):
+    """(x − mean)/(std + 1e-8) where on=1, else x; x [N].
+
+    With `axis_name`, x is this device's equal share of the samples and the mean and std are
+    those of all devices' samples together.
+    """
+    if axis_name is None:
+        return jnp.where(on > 0, (x - x.mean()) / (x.std() + 1e-8), x)
+    mean = jax.lax.pmean(x.mean(), axis_name)
+    std = jnp.sqrt(jax.lax.pmean(jnp.mean((x - mean) ** 2), axis_name))
+    return jnp.where(on > 0, (x - mean) / (std + 1e-8), x)
 
 
 def kl_estimates(log_ratio):
@@ -44,15 +53,19 @@ def mean_kl(estimator: str, old_dist, new_dist, log_ratio, discrete: bool):
     return kl_estimates(log_ratio)["approx_kl_" + estimator]
 
 
-def ppo_loss(new_dist, value, batch, hp, beta, discrete: bool, kl_estimator: str):
+def ppo_loss(new_dist, value, batch, hp, beta, discrete: bool, kl_estimator: str,
+             axis_name: str | None = None):
     """Total loss and its parts for one minibatch.
 
     L = surrogate + vf_coef·value_loss − ent_coef·entropy + β·KL(π_old‖π); `batch` a Batch
-    of N samples, `beta` the current KL-penalty coefficient (0: no penalty).
+    of N samples, `beta` the current KL-penalty coefficient (0: no penalty). With
+    `axis_name`, `batch` is this device's equal share of the minibatch: the advantages are
+    normalized over the whole minibatch, and the loss and metrics are this share's means
+    (their `pmean` is the minibatch's).
     """
     log_ratio = networks.log_prob(new_dist, batch.action, discrete) - batch.log_prob
     ratio = jnp.exp(log_ratio)
-    advantage = jnp.clip(normalize(batch.advantage, hp.norm_adv), -hp.adv_clip, hp.adv_clip)
+    advantage = jnp.clip(normalize(batch.advantage, hp.norm_adv, axis_name), -hp.adv_clip, hp.adv_clip)
     pg = surrogate(ratio, advantage, hp.clip_eps, hp.clip_surrogate)
     vl = value_loss(value, batch.value, batch.target, hp.clip_eps, hp.clip_value)
     ent = jnp.mean(networks.entropy(new_dist, discrete))

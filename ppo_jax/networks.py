@@ -117,7 +117,19 @@ class Networks:
 
 # Distributions. `dist` is the policy's output: logits, or a (mean, log_std) pair.
 
-def sample(dist, key, discrete: bool):
+def sample(dist, key, discrete: bool, axis_name: str | None = None):
+    """An action per row of `dist` ([B, ...] parameters) -> [B] (discrete) or [B, d].
+
+    With `axis_name`, `dist` holds this device's share of the envs along that mesh axis, and
+    the actions are the share of the draw one device makes for all envs with the same key.
+    """
+    if axis_name is not None:
+        rows = jax.tree.leaves(dist)[0].shape[0]
+        start = jax.lax.axis_index(axis_name) * rows
+        total = rows * jax.lax.axis_size(axis_name)
+        full = jax.tree.map(lambda x: jax.lax.dynamic_update_slice_in_dim(
+            jnp.zeros((total,) + x.shape[1:], x.dtype), x, start, 0), dist)
+        return jax.lax.dynamic_slice_in_dim(sample(full, key, discrete), start, rows)
     if discrete:
         return jax.random.categorical(key, dist)
     mean, log_std = dist

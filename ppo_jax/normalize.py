@@ -21,10 +21,19 @@ class RunningStats:
         return cls(jnp.full((), 1e-4, jnp.float32), jnp.zeros(shape, jnp.float32), jnp.ones(shape, jnp.float32))
 
 
-def update(stats: RunningStats, batch) -> RunningStats:
-    """Merge a batch [N, *shape] into the stats."""
-    n = batch.shape[0]
-    b_mean, b_var = batch.mean(axis=0), batch.var(axis=0)
+def update(stats: RunningStats, batch, axis_name: str | None = None) -> RunningStats:
+    """Merge a batch [N, *shape] into the stats.
+
+    With `axis_name`, `batch` is this device's equal share of the samples along that mesh
+    axis, and all devices' samples are merged.
+    """
+    if axis_name is None:
+        n = batch.shape[0]
+        b_mean, b_var = batch.mean(axis=0), batch.var(axis=0)
+    else:
+        n = batch.shape[0] * jax.lax.axis_size(axis_name)
+        b_mean = jax.lax.pmean(batch.mean(axis=0), axis_name)
+        b_var = jax.lax.pmean(jnp.mean((batch - b_mean) ** 2, axis=0), axis_name)
     total = stats.count + n
     delta = b_mean - stats.mean
     mean = stats.mean + delta * n / total

@@ -14,13 +14,14 @@ from ppo_jax.types import Batch
 TAIL_STATS = ("kurtosis", "alpha", "gaussian")
 
 
-def grads(loss_fn, params, batch: Batch, hp, beta):
+def grads(loss_fn, params, batch: Batch, hp, beta, axis_name: str | None = None):
     """∇θ of each sample's loss; params-shaped leaves with a leading [N].
 
     The minibatch's advantage normalization is applied first, so that each sample's loss is
-    its term of the minibatch loss and the mean of these is the minibatch gradient.
+    its term of the minibatch loss and the mean of these is the minibatch gradient. With
+    `axis_name`, `batch` is this device's equal share of the minibatch (normalized over all).
     """
-    batch = batch.replace(advantage=losses.normalize(batch.advantage, hp.norm_adv))
+    batch = batch.replace(advantage=losses.normalize(batch.advantage, hp.norm_adv, axis_name))
     hp = hp.replace(norm_adv=jnp.zeros_like(hp.norm_adv))
     one = lambda sample: jax.tree.map(lambda x: x[None], sample)  # noqa: E731
     return jax.vmap(lambda s: jax.grad(lambda p: loss_fn(p, one(s), hp, beta)[0])(params))(batch)

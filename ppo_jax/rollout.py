@@ -8,7 +8,7 @@ from ppo_jax import networks
 from ppo_jax.types import Transition
 
 
-def rollout(env, policy_fn, env_state, returns, key, num_steps: int, gamma):
+def rollout(env, policy_fn, env_state, returns, key, num_steps: int, gamma, axis_name: str | None = None):
     """Run the policy for `num_steps` steps of every env.
 
     policy_fn: raw obs [B, obs_size] -> distribution parameters. returns: float32 [B], each
@@ -16,6 +16,8 @@ def rollout(env, policy_fn, env_state, returns, key, num_steps: int, gamma):
     Returns ((env_state, returns), Transition [T, B]). The policy's unclipped sample is
     stored; the physics gets it clipped to the action range. `env` is an `EpisodeWrapper`:
     each env's next episode start is redrawn once here (`refresh`), not at every step.
+    With `axis_name`, the envs are this device's share along that mesh axis and the actions
+    are the share of those one device draws for all envs (`networks.sample`).
     """
     step_env = jax.vmap(env.step)
     env_state = jax.vmap(env.refresh)(env_state)
@@ -23,7 +25,7 @@ def rollout(env, policy_fn, env_state, returns, key, num_steps: int, gamma):
     def one_step(carry, step_key):
         env_state, returns = carry
         dist = policy_fn(env_state.obs)
-        action = networks.sample(dist, step_key, env.discrete)
+        action = networks.sample(dist, step_key, env.discrete, axis_name)
         log_prob = networks.log_prob(dist, action, env.discrete)
         physics_action = action if env.discrete else jnp.clip(action, env.action_low, env.action_high)
         nxt = step_env(env_state, physics_action)

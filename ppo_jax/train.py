@@ -62,17 +62,30 @@ def tail_metrics(per_epoch: dict, adv, rewards, values) -> dict:
                   "tail_value_kurtosis": heavy_tails.kurtosis(values)}
 
 
-def _explained_variance(values, targets):
-    return 1.0 - jnp.var(targets - values) / (jnp.var(targets) + 1e-8)
+def _explained_variance(values, targets, axis_name=None):
+    if axis_name is None:
+        return 1.0 - jnp.var(targets - values) / (jnp.var(targets) + 1e-8)
+
+    def var(x):
+        mean = jax.lax.pmean(x.mean(), axis_name)
+        return jax.lax.pmean(jnp.mean((x - mean) ** 2), axis_name)
+
+    return 1.0 - var(targets - values) / (var(targets) + 1e-8)
 
 
-def make_trainer(config: Config) -> Trainer:
-    """Build the pure training functions for `config` (validated here, before any compile)."""
+def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
+    """Build the pure training functions for `config` (validated here, before any compile).
+
+    axis_name: `step` and `run` are then one device's part of a run whose envs are split
+    evenly over that mesh axis (`ppo_jax.multi_device` calls them inside `shard_map`): the
+    state's env_state and returns hold this device's envs, everything else is the same on
+    every device, and the metrics are those of all envs. `init` stays the whole run's.
+    """
     config.validate()
     env = envs.make(config.env, config.max_episode_steps)
     nets = Networks(config.hidden_sizes, env.action_size, env.discrete, config.shared_network,
                     config.critic_hidden_sizes)
-    loss_fn = inner.make_loss_fn(nets, config.kl_estimator)
+    loss_fn = inner.make_loss_fn(nets, config.kl_estimator, axis_name)
     log_ratio_fn = inner.make_log_ratio_fn(nets)
     n_iter = config.num_iterations
 
@@ -100,35 +113,47 @@ def make_trainer(config: Config) -> Trainer:
     def policy(state, obs, hp):
         return nets.policy(state.params, normalize.normalize(state.obs_stats, obs, hp.norm_obs), hp)
 
+    def total(x):
+        return x if axis_name is None else jax.lax.psum(x, axis_name)
+
+    def mean(x):
+        return x if axis_name is None else jax.lax.pmean(x, axis_name)
+
+    def gather(x):
+        """[T, b] of this device's envs -> [T, num_envs] of all, in the envs' order."""
+        return x if axis_name is None else jax.lax.all_gather(x, axis_name, axis=1, tiled=True)
+
     def step(state: TrainState, hp):
         key, k_roll, k_update = jax.random.split(state.key, 3)
         params = state.params
         norm = lambda x: normalize.normalize(state.obs_stats, x, hp.norm_obs)
         (env_state, returns), traj = rollout(
             env, lambda obs: nets.policy(params, norm(obs), hp), state.env_state, state.returns,
-            k_roll, config.num_steps, hp.gamma)
+            k_roll, config.num_steps, hp.gamma, axis_name)
         obs, final_obs = norm(traj.obs), norm(traj.final_obs)
-        obs_stats = normalize.update(state.obs_stats, traj.obs.reshape(-1, env.observation_size))
-        return_stats = normalize.update(state.return_stats, traj.disc_return.reshape(-1))
+        obs_stats = normalize.update(state.obs_stats, traj.obs.reshape(-1, env.observation_size), axis_name)
+        return_stats = normalize.update(state.return_stats, traj.disc_return.reshape(-1), axis_name)
         rewards = normalize.scale_rewards(return_stats, traj.reward, hp.scale_reward)
 
         values = nets.value(params, obs, hp)
         next_values = nets.value(params, final_obs, hp)
         adv, targets = advantages.gae(rewards, values, next_values, traj.termination,
                                       traj.truncation, hp.gamma, hp.gae_lambda)
-        flat = lambda x: x.reshape((config.batch_size,) + x.shape[2:])
-        batch = Batch(obs=flat(obs), action=flat(traj.action), log_prob=flat(traj.log_prob),
-                      dist=jax.tree.map(flat, traj.dist), value=flat(values), advantage=flat(adv),
-                      target=flat(targets))
+        flat = lambda x: x.reshape((-1,) + x.shape[2:])
+        columns = Batch(obs=obs, action=traj.action, log_prob=traj.log_prob, dist=traj.dist, value=values,
+                        advantage=adv, target=targets)
+        batch = jax.tree.map(flat, columns)  # this device's envs
+        every_env = jax.tree.map(lambda x: flat(gather(x)), columns)  # what the minibatches are drawn from
         txs = inner.optimizers(hp, state.iteration / n_iter)
         theta_star, opt_state, inner_metrics = inner.inner_update(
-            loss_fn, txs, params, state.opt_state, batch, k_update, hp, state.beta,
+            loss_fn, txs, params, state.opt_state, every_env, k_update, hp, state.beta,
             config.num_epochs, config.num_minibatches,
             gmom_blocks=config.gmom_blocks if config.robust_grads else 0,
             gmom_iterations=config.gmom_iterations,
-            tail_samples=config.tail_samples if config.tail_every else 0, log_ratio_fn=log_ratio_fn)
+            tail_samples=config.tail_samples if config.tail_every else 0, log_ratio_fn=log_ratio_fn,
+            axis_name=axis_name)
         if config.tail_every:
-            tails = tail_metrics(inner_metrics.pop("tails"), adv, traj.reward, values)
+            tails = tail_metrics(inner_metrics.pop("tails"), gather(adv), gather(traj.reward), gather(values))
             due = state.iteration % config.tail_every == 0
             inner_metrics |= {k: jnp.where(due, v, jnp.nan) for k, v in tails.items()}
 
@@ -139,18 +164,18 @@ def make_trainer(config: Config) -> Trainer:
 
         new_dist = nets.policy(theta_star, batch.obs, hp)
         log_ratio = log_prob(new_dist, batch.action, env.discrete) - batch.log_prob
-        batch_kl = losses.mean_kl(config.kl_estimator, batch.dist, new_dist, log_ratio, env.discrete)
+        batch_kl = mean(losses.mean_kl(config.kl_estimator, batch.dist, new_dist, log_ratio, env.discrete))
         beta = jnp.where(hp.kl_adaptive > 0, adapt_beta(state.beta, batch_kl, hp.kl_adaptive_target), state.beta)
 
         dones = jnp.maximum(traj.termination, traj.truncation)
-        episodes = dones.sum()
+        episodes = total(dones.sum())
         metrics = {
             "env_steps": (state.iteration + 1) * config.batch_size,
-            "episode_return": jnp.where(episodes > 0, traj.done_return.sum() / jnp.maximum(episodes, 1), jnp.nan),
-            "episode_length": jnp.where(episodes > 0, traj.done_length.sum() / jnp.maximum(episodes, 1), jnp.nan),
+            "episode_return": jnp.where(episodes > 0, total(traj.done_return.sum()) / jnp.maximum(episodes, 1), jnp.nan),
+            "episode_length": jnp.where(episodes > 0, total(traj.done_length.sum()) / jnp.maximum(episodes, 1), jnp.nan),
             "episodes": episodes,
-            "mean_reward": traj.reward.mean(),
-            "explained_variance": _explained_variance(values, targets),
+            "mean_reward": mean(traj.reward.mean()),
+            "explained_variance": _explained_variance(values, targets, axis_name),
             "outer_lr": sigma(state.iteration.astype(jnp.float32)),
             "outer_update_norm": delta_norm,
             "batch_kl": batch_kl,
