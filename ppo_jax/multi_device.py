@@ -11,7 +11,7 @@ device draws the permutation one device draws, and device d steps on the d-th of
 slices of each minibatch; the pmean of the slices' mean gradients is the minibatch's mean
 gradient. So the sharded run equals one device's up to the order of float32 sums (D partial
 sums added instead of one sum): about 1e-7 relative in one step, compounded by training;
-tests/test_multi_device.py allows rtol 1e-3, atol 1e-5 after a few iterations
+tests/test_multi_device.py allows rtol 1e-4, atol 1e-6 over 3 iterations
 (docs/architecture.md). The cost is an all-gather of the batch per iteration, and each
 device holds the whole batch (not the env states, which stay split).
 """

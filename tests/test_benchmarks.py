@@ -42,6 +42,13 @@ def test_sweep_run_row():
     assert row["compile_s"] > 0 and math.isfinite(row["env_steps_per_s"]) and row["env_steps_per_s"] > 0
 
 
+def test_large_run_row():
+    row = importlib.import_module("benchmarks.large_run").large_run("cartpole", num_envs=4, total_steps=256, devices=1)
+    assert row["devices"] == 1 and row["num_envs"] == 4 and row["total_env_steps"] == 256
+    assert math.isfinite(row["steady_env_steps_per_s"]) and row["steady_env_steps_per_s"] > 0
+    assert row["first_chunk_s"] > 0 and math.isfinite(row["final_return"])
+
+
 def test_determinism_compare_names_what_differs():
     """Hand-made metrics tables: equal cells (NaN too) are not differences; a changed cell is
     reported with its largest |diff| and first place; tables of another plan are refused."""
