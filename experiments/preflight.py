@@ -5,7 +5,7 @@ Each raises ValueError with a one-line message naming the bad value and what is 
   remove_stale     `<out>.partial-<pid>` pieces left by killed processes are removed
   check_disk       enough free disk for what will be saved
   check_memory     the runs' state and rollout buffers fit the device's memory
-  check_plan       check_memory and (with saved state) check_disk for every program of a Plan
+  check_plan       (with saved state) check_disk for every program of a Plan
   number           a command-line number: parsed, finite, named in the error
   read_json        a JSON file, naming the file when it is truncated or corrupt
 and `strict_json` writes JSON without the non-standard NaN/Infinity literals.
@@ -163,19 +163,15 @@ def run_bytes(config, trainer, hparams) -> tuple[int, int]:
     return MEMORY_MARGIN * (state + rollout), state
 
 
-def check_plan(p, out, save_state: bool, available: int | None = None) -> None:
-    """Refuse a Plan whose programs will not fit in memory (each program's runs at once), or
-    whose saved states (with save_state) will not fit on the disk under `out`."""
+def check_plan(p, out, save_state: bool) -> None:
+    """Refuse a Plan whose saved states (with save_state) will not fit on the disk under `out`;
+    memory is experiments/memory.py's (it splits a program into groups that fit)."""
     from ppo_jax import make_trainer
 
-    available = available_memory() if available is None else available
     disk = 0
     for (env_name, key), cfg in p.configs.items():
         index = p.programs[key]
-        trainer = make_trainer(cfg)
-        memory, state = run_bytes(cfg, trainer, p.hparams[index[0]])
-        label = f"{env_name} {dict(key)}" if key else env_name
-        check_memory(memory, len(index), available, f"the {label} program")
+        _, state = run_bytes(cfg, make_trainer(cfg), p.hparams[index[0]])
         metrics = cfg.num_iterations * 64 * 8  # float64 metrics of one run, generously many
         disk += (state + metrics) * len(index)
     if save_state:

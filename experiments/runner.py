@@ -5,8 +5,12 @@ Chunking does not change the numbers (a resumed run equals an uninterrupted one)
 only to a `progress.Progress`; after every chunk each hook's `chunk(program, runs, metrics,
 start, state)` is called (program: the program's state name `<env>-<n>`, as under a run folder's
 state/; runs: its runs' dicts; metrics: that chunk's, float64 [r, n], iterations start..start+n;
-state: the vmapped TrainState after it, donated to the next chunk, so copy what you keep), and
-each hook's `close()` once the plan is done.
+state: the vmapped TrainState after it, gathered to the host, or None when run_plan's
+gather_state is off), and each hook's `close()` once the plan is done.
+
+The run axis is split over devices (and hosts) by experiments/sharding.py, padded to a multiple
+of their count with copies of the last run, whose results are dropped before anything is
+returned; a program too large for memory runs in sequential groups (experiments/memory.py).
 """
 from __future__ import annotations
 
@@ -18,6 +22,7 @@ from typing import NamedTuple, Protocol
 import chex
 import numpy as np
 
+from experiments import sharding
 from experiments.plan import Plan, program_name
 from experiments.progress import LineProgress, Progress
 from experiments.stats import final_values, forward_fill
@@ -137,8 +142,19 @@ def initial_state(p: Plan, env_name: str, key: tuple):
     return trainer, jax.jit(jax.vmap(trainer.init))(keys, hp), hp
 
 
+def layout(n_runs: int, n_devices: int, group_size: int | None = None) -> tuple[int, int, int]:
+    """(groups, runs per group, padded runs) of n_runs over n_devices, in sequential groups of at
+    most group_size runs (None: one group); a group's runs are a multiple of n_devices, and the
+    last run's copies fill the rest."""
+    size = min(group_size or n_runs, n_runs)
+    size = n_devices * -(-size // n_devices)
+    groups = -(-n_runs // size)
+    return groups, size, groups * size - n_runs
+
+
 def run_program(p: Plan, env_name: str, key: tuple, name: str, chunks: int = 20, progress: Progress | None = None,
-                deadline=None, saved: Path | None = None, hooks=()) -> ProgramResult:
+                deadline=None, saved: Path | None = None, hooks=(), devices=None, group_size: int | None = None,
+                gather_state: bool | None = None) -> ProgramResult:
     """Train the plan's runs of one program on one task, in about `chunks` chunks of one length.
 
     deadline: a time.perf_counter() value; no chunk starts that would end after it, judged by
@@ -146,6 +162,11 @@ def run_program(p: Plan, env_name: str, key: tuple, name: str, chunks: int = 20,
     one chunk and may hold fewer than the config's iterations.
     saved: a state folder written by `save_program`: training goes on from its state, and the
     metrics returned begin with its metrics.
+    devices: the run axis is split over these (default: every process's devices), padded with
+    copies of the last run, dropped from everything returned; group_size: at most this many
+    runs at once, the groups taking turns at each chunk (see `layout`).
+    gather_state: give hooks the state gathered to the host (default: when there are hooks);
+    every process must pass the same.
     """
     import jax
     from ppo_jax import make_trainer, stack
@@ -153,24 +174,49 @@ def run_program(p: Plan, env_name: str, key: tuple, name: str, chunks: int = 20,
     progress = progress or LineProgress(chunks)
     cfg = p.configs[(env_name, key)]
     index = p.programs[key]
+    r = len(index)
+    devs = devices or sharding.devices()
+    mesh = sharding.mesh(devs)
+    groups, size, n_pad = layout(r, len(devs), group_size)
     trainer = make_trainer(cfg)
-    hp = stack([p.hparams[i] for i in index])
-    keys = jax.vmap(jax.random.key)(np.array([p.runs[i]["seed"] for i in index], dtype=np.uint32))
+    hp = sharding.pad(jax.device_get(stack([p.hparams[i] for i in index])), n_pad)
+    seeds = sharding.pad(np.array([p.runs[i]["seed"] for i in index], dtype=np.uint32), n_pad)
     labels = list(dict.fromkeys(p.runs[i]["variant"] for i in index))
     runs = [{"env": env_name, **p.runs[i]} for i in index]
     tag = f"[{p.sweep.name}] {program_name(env_name, key)}"
+    gather_state = bool(hooks) if gather_state is None else gather_state
 
     t0 = time.perf_counter()
-    progress.compiling(tag, len(index), cfg.num_iterations, cfg.batch_size)
-    init = jax.jit(jax.vmap(trainer.init))
-    run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None)), static_argnums=2, donate_argnums=0)
+    progress.compiling(tag, r, cfg.num_iterations, cfg.batch_size)
+    if len(devs) > 1 or n_pad or groups > 1:
+        progress.message(f"{tag}: {r} runs on {len(devs)} device(s)" + (f" in {groups} groups of {size}" if groups > 1 else "")
+                         + (f", padded with {n_pad} copies of the last run (not in the results)" if n_pad else ""))
+    init_one = jax.vmap(lambda seed, h: trainer.init(jax.random.key(seed), h))
+    out = sharding.runs_sharding(mesh)
+    init = jax.jit(init_one, out_shardings=out)
+    run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None)), static_argnums=2, donate_argnums=0,
+                  out_shardings=(out, out))
+    part = [slice(g * size, (g + 1) * size) for g in range(groups)]
+    hps = [sharding.place(sharding.take(hp, s.start, s.stop), mesh) for s in part]
     parts, start = [], 0
     if saved is None:
-        state = init(keys, hp)
+        states = [init(sharding.place(seeds[s], mesh), h) for s, h in zip(part, hps)]
+        states = states if groups == 1 else [sharding.gather(s) for s in states]
     else:
-        state, prior = restore_program(saved, jax.eval_shape(init, keys, hp))
+        like = jax.eval_shape(init_one, seeds[:r], sharding.take(hp, 0, r))
+        state, prior = restore_program(saved, like)
+        host = sharding.pad(state, n_pad)
+        states = [sharding.take(host, s.start, s.stop) for s in part]
+        states = [sharding.place(states[0], mesh)] if groups == 1 else states
         parts, start = [prior], int(np.shape(prior["env_steps"])[1])
         progress.message(f"{tag}: resumed from {saved} at iteration {start}")
+
+    def on_device(s):
+        return s if groups == 1 else sharding.place(s, mesh)
+
+    def host_state():
+        return sharding.take(sharding.concat([sharding.gather(s) if groups == 1 else s for s in states]), 0, r)
+
     remaining = cfg.num_iterations - start
     # A resumed run keeps the uninterrupted run's chunk length where it fits, so that its
     # program is the same one and the compile cache loads it instead of compiling again.
@@ -178,7 +224,7 @@ def run_program(p: Plan, env_name: str, key: tuple, name: str, chunks: int = 20,
     if remaining % n:  # cut at another chunk length
         n = chunk_size(remaining, chunks)
     count = remaining // n
-    compiled = run.lower(state, hp, n).compile() if count else None
+    compiled = run.lower(sharding.abstract(states[0], mesh), hps[0], n).compile() if count else None
     compile_s = time.perf_counter() - t0
     if count:
         progress.compiled(tag, compile_s)
@@ -193,35 +239,44 @@ def run_program(p: Plan, env_name: str, key: tuple, name: str, chunks: int = 20,
                              f"stopped after {start + done}/{cfg.num_iterations} iterations")
             break
         tc = time.perf_counter()
-        state, m = compiled(state, hp)
-        chunk = jax.tree.map(lambda x: np.asarray(x, np.float64), jax.device_get(m))
-        chex.assert_shape(list(chunk.values()), (len(index), n))  # what hooks and progress are given
+        got = []
+        for g in range(groups):
+            states[g], m = compiled(on_device(states[g]), hps[g])
+            states[g] = states[g] if groups == 1 else sharding.gather(states[g])
+            got.append(sharding.gather(m))
+        chunk = {k: v.astype(np.float64) for k, v in sharding.take(sharding.concat(got), 0, r).items()}
+        chex.assert_shape(list(chunk.values()), (r, n))  # what hooks and progress are given
         parts.append(chunk)
         last = time.perf_counter() - tc
+        kept = host_state() if gather_state else None
         for hook in hooks:
-            hook.chunk(name, runs, chunk, start + done, state)
+            hook.chunk(name, runs, chunk, start + done, kept)
         done += n
         elapsed = time.perf_counter() - t1
         latest = latest_returns(np.concatenate([x["episode_return"] for x in parts], axis=1), variant_of, labels)
-        progress.advance(tag, start + done, done * cfg.batch_size * len(index) / max(elapsed, 1e-9), latest)
+        progress.advance(tag, start + done, done * cfg.batch_size * r / max(elapsed, 1e-9), latest)
     progress.close(tag)
     train_s = time.perf_counter() - t1
     metrics = {k: np.concatenate([x[k] for x in parts], axis=1) for k in parts[0]}
     timing = {"compile_s": compile_s, "train_s": train_s, "iterations": start + done, "chunk_iterations": n,
-              "env_steps_per_s": done * cfg.batch_size * len(index) / max(train_s, 1e-9)}
+              "env_steps_per_s": done * cfg.batch_size * r / max(train_s, 1e-9),
+              "devices": len(devs), "groups": groups, "padded_runs": n_pad}
     if saved is not None:
         timing["resumed_at"] = start
-    return ProgramResult(name, env_name, key, index, metrics, timing, state)
+    return ProgramResult(name, env_name, key, index, metrics, timing, host_state())
 
 
 def run_plan(p: Plan, progress: Progress | None = None, chunks: int = 20, max_seconds=None,
-             resume: Path | None = None, hooks=()) -> PlanResult:
+             resume: Path | None = None, hooks=(), devices=None, group_sizes: dict | None = None,
+             gather_state: bool | None = None) -> PlanResult:
     """Every program of the plan on every task, within max_seconds of wall-clock if given.
 
     Programs not yet started once max_seconds has passed are skipped (the first always runs),
     and every run is cut to the iterations that all programs reached.
     resume: a run folder's state/; a program saved there goes on from its saved iteration, one
     not saved there starts afresh.
+    devices, gather_state: as run_program's; group_sizes: {(env, static key): runs at once}
+    (memory.group_sizes), one group for a program not in it.
     """
     progress = progress or LineProgress(chunks)
     deadline = None if max_seconds is None else time.perf_counter() + max_seconds
@@ -237,7 +292,8 @@ def run_plan(p: Plan, progress: Progress | None = None, chunks: int = 20, max_se
                 name = f"{env_name}-{n}"
                 saved = resume / name if resume is not None else None
                 result = run_program(p, env_name, key, name, chunks, progress, deadline,
-                                     saved if saved and saved.exists() else None, hooks)
+                                     saved if saved and saved.exists() else None, hooks, devices,
+                                     (group_sizes or {}).get((env_name, key)), gather_state)
                 timings[label] = result.timing
                 programs.append(result)
                 for j, i in enumerate(index):

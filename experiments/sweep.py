@@ -13,6 +13,11 @@ PARTIAL, with what was planned.
 folder written with it can be continued later by `--resume FOLDER`, to the numbers an
 uninterrupted run gives.
 
+The runs are split over `--devices` (default: every device), padded to a multiple of their
+count with copies of the last run whose results are dropped, and over several hosts with
+`--coordinator`, `--num-processes` and `--process-id` (process 0 writes the folder); a program
+too large for memory runs in sequential groups (experiments/memory.py).
+
 Compiled programs are kept in JAX's persistent compilation cache (experiments/compile_cache.py;
 `--cache-dir off` turns it off).
 """
@@ -27,10 +32,11 @@ import sys
 import time
 from pathlib import Path
 
-from experiments import backend, preflight, sweeps, tensorboard
+from experiments import backend, memory, preflight, sharding, sweeps, tensorboard
 from experiments.autosave import PeriodicSave
 from experiments.files import library_versions
 from experiments.plan import Plan, env_listing, parse_overrides, plan
+from experiments.progress import QuietProgress
 from experiments.progress_bar import choose_progress
 from experiments.report import write_run_folder
 from experiments.runner import PlanResult, StateError, read_metrics, run_plan, save_program
@@ -82,6 +88,14 @@ def _parse(argv):
     p.add_argument("--resume", metavar="FOLDER",
                    help="continue a PARTIAL run folder written with --save-state, with its own plan "
                         "(writes FOLDER again unless --out is given; implies --save-state)")
+    p.add_argument("--devices", default=None, metavar="N|all",
+                   help="split the runs over the first N devices of every process (default: all)")
+    p.add_argument("--memory-limit", default=None, metavar="BYTES",
+                   help=f"memory a device may use (the CPU's devices: together; default ${memory.LIMIT_ENV}, "
+                        "else what the device has free); a program that does not fit runs in groups")
+    p.add_argument("--coordinator", metavar="HOST:PORT", help="process 0's address, for a run over several hosts")
+    p.add_argument("--num-processes", type=int, metavar="K", help="processes (hosts) of the run")
+    p.add_argument("--process-id", type=int, metavar="I", help="this process's id, 0..K-1; 0 writes the run folder")
     return p.parse_args(argv)
 
 
@@ -172,16 +186,30 @@ def main(argv=None) -> int:
         print(f"error: --save-every {args.save_every:g}: " + ("give seconds >= 0" if save_state else
               "it saves the state, so it needs --save-state (or --resume)"), file=sys.stderr)
         return 2
+    try:
+        distributed = sharding.distributed_args(args.coordinator, args.num_processes, args.process_id)
+        n_devices = sharding.parse_devices(args.devices)
+        limit = memory.parse_limit(args.memory_limit)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if distributed:
+        sharding.initialize(*distributed)  # before planning starts JAX's backend
+    import jax
+
+    lead = jax.process_index() == 0  # the one process that prints and writes
     old, plan_argv = None, argv
     try:
+        devices = sharding.devices(n_devices)
         if args.resume:
             plan_argv, old = resume_source(args.resume, argv)
         p = plan_of(plan_argv)
         stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
         out = Path(args.out or args.resume or f"runs/{p.sweep.name}-{p.preset_name}-{stamp}")
         replacing_resumed = bool(args.resume) and out.resolve() == Path(args.resume).resolve()
-        preflight.remove_stale(out)
-        preflight.check_output(out, overwrite=args.overwrite, replacing_own=replacing_resumed)
+        if lead:
+            preflight.remove_stale(out)
+            preflight.check_output(out, overwrite=args.overwrite, replacing_own=replacing_resumed)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -190,9 +218,9 @@ def main(argv=None) -> int:
                                  "device_kind", "versions", "xla_flags", "date", "wall_s")}]
     logdir = tensorboard.resolve_logdir(args.tensorboard, out)
     try:
-        progress = choose_progress(args.progress, sys.stderr)
+        progress = choose_progress(args.progress, sys.stderr) if lead else QuietProgress()
         hooks = []
-        if logdir:
+        if logdir and lead:
             hooks.append(tensorboard.TensorBoardHook(logdir, tensorboard.hparams_dicts(p.runs, p.hparams)))
     except (ValueError, ImportError) as e:
         print(f"error: {e}", file=sys.stderr)
@@ -200,11 +228,10 @@ def main(argv=None) -> int:
 
     t_start = time.perf_counter()
     cache = backend.configure(args.cache_dir)
-    import jax
-
     print(f"compile cache: {cache if cache else 'off'}", flush=True)
     try:
         preflight.check_plan(p, out, save_state)
+        groups = memory.group_sizes(p, devices, limit)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -214,7 +241,7 @@ def main(argv=None) -> int:
     if logdir:
         print(f"tensorboard: tensorboard --logdir {shlex.quote(str(logdir))}", flush=True)
     saver = None
-    if save_state:
+    if save_state and lead:
         base = {"command": "python -m experiments.sweep " + shlex.join(plan_argv), "argv": plan_argv,
                 "sweep": p.sweep.name, "preset": p.preset_name, "versions": library_versions()}
         if earlier is not None:
@@ -224,10 +251,13 @@ def main(argv=None) -> int:
         hooks.append(saver)
     try:
         result = run_plan(p, progress, chunks=args.progress or DEFAULT_CHUNKS, max_seconds=args.max_seconds,
-                          resume=Path(args.resume) / "state" if args.resume else None, hooks=hooks)
+                          resume=Path(args.resume) / "state" if args.resume else None, hooks=hooks,
+                          devices=devices, group_sizes=groups, gather_state=save_state)
     except StateError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    if not lead:
+        return 0
     partial = result.partial
     title = f"{p.sweep.name} ({p.preset_name})"
     if partial:
@@ -243,6 +273,8 @@ def main(argv=None) -> int:
         "runs": result.runs, "timings": result.timings, "complete": partial is None, "partial": partial,
         "versions": library_versions(), "xla_flags": os.environ.get("XLA_FLAGS"),  # command buffers change the speed
         "device": str(jax.devices()[0]), "device_kind": jax.devices()[0].device_kind,
+        "devices": len(devices), "processes": jax.process_count(),
+        "padded_runs": sum(t["padded_runs"] for t in result.timings.values()),  # copies dropped from the results
         "compile_cache": str(cache) if cache else None, "date": datetime.datetime.now().isoformat(timespec="seconds"),
         "tensorboard": str(logdir) if logdir else None,
         "wall_s": time.perf_counter() - t_start,  # compiles and training, before the files are written
