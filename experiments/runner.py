@@ -234,7 +234,7 @@ def run_program(p: Plan, env_name: str, key: tuple, name: str, chunks: int = 20,
     variant_of = np.array([p.runs[i]["variant"] for i in index])
     done, t1, last = 0, time.perf_counter(), 0.0
     for _ in range(count):
-        if done and not chunk_fits(time.perf_counter(), last, deadline):
+        if done and not sharding.lead_decides(chunk_fits(time.perf_counter(), last, deadline)):
             progress.message(f"{tag}: --max-seconds: the next chunk ({last:.1f} s) would end after the budget; "
                              f"stopped after {start + done}/{cfg.num_iterations} iterations")
             break
@@ -286,7 +286,7 @@ def run_plan(p: Plan, progress: Progress | None = None, chunks: int = 20, max_se
             by_run = [None] * len(p.runs)
             for n, (key, index) in enumerate(p.programs.items()):
                 label = program_name(env_name, key)
-                if timings and deadline is not None and time.perf_counter() > deadline:
+                if timings and deadline is not None and sharding.lead_decides(time.perf_counter() > deadline):
                     skipped.append(label)
                     continue
                 name = f"{env_name}-{n}"

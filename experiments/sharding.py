@@ -185,3 +185,15 @@ def initialize(coordinator: str, num_processes: int, process_id: int) -> None:
 
     jax.config.update("jax_cpu_collectives_implementation", "gloo")
     jax.distributed.initialize(coordinator, num_processes, process_id)
+
+
+def lead_decides(flag: bool) -> bool:
+    """Process 0's `flag` on every process (a choice made by the clock, such as whether a chunk
+    fits the deadline, must be the same everywhere); `flag` itself on one process."""
+    import jax
+
+    if jax.process_count() == 1:
+        return flag
+    from jax.experimental import multihost_utils
+
+    return bool(multihost_utils.broadcast_one_to_all(np.int32(flag)))

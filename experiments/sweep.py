@@ -228,7 +228,8 @@ def main(argv=None) -> int:
 
     t_start = time.perf_counter()
     cache = backend.configure(args.cache_dir)
-    print(f"compile cache: {cache if cache else 'off'}", flush=True)
+    if lead:
+        print(f"compile cache: {cache if cache else 'off'}", flush=True)
     try:
         preflight.check_plan(p, out, save_state)
         groups = memory.group_sizes(p, devices, limit)
