@@ -51,9 +51,12 @@ def mesh(devs):
 
 
 def runs_sharding(m):
-    """The NamedSharding that splits a leaf's leading (run) axis over the mesh."""
-    from jax.sharding import NamedSharding, PartitionSpec
+    """The NamedSharding that splits a leaf's leading (run) axis over the mesh; on a mesh of one
+    device, that device's SingleDeviceSharding, so the program is the unsharded one to the bit."""
+    from jax.sharding import NamedSharding, PartitionSpec, SingleDeviceSharding
 
+    if m.size == 1:
+        return SingleDeviceSharding(m.devices.flat[0])
     return NamedSharding(m, PartitionSpec(AXIS))
 
 
