@@ -66,21 +66,25 @@ def group_size(per_run: int, runs: int, n_devices: int, available: int | None, w
         raise ValueError(f"{what}: one run needs about {preflight._size(per_run)} on each of {n_devices} "
                          f"device(s) ({preflight._size(per_run * n_devices)}), more than the "
                          f"{preflight._size(available)} available; lower --config num_envs or num_steps, "
-                         "or use --devices 1 or a larger --memory-limit")
+                         "or fewer --devices or a larger --memory-limit")
     return fit
 
 
 def group_sizes(p: Plan, devices, limit: int | None = None) -> dict:
     """{(env, static key): runs at once} for every program of the plan that does not fit
-    `devices`' memory in one group (see group_size); the others are absent."""
+    `devices`' memory in one group (see group_size); the others are absent. ValueError with the
+    estimate for a program of which one run per device does not fit."""
     from ppo_jax import make_trainer
 
     available = capacity(devices, limit)
+    shared = all(d.platform == "cpu" for d in devices)
     out = {}
     for (env_name, key), cfg in p.configs.items():
         index = p.programs[key]
-        per_run, _ = preflight.run_bytes(cfg, make_trainer(cfg), p.hparams[index[0]])
-        size = group_size(per_run, len(index), len(devices), available, f"the {program_name(env_name, key)} program")
+        per_run, state = preflight.run_bytes(cfg, make_trainer(cfg), p.hparams[index[0]])
+        # on the CPU the groups' states, kept between their turns, share the memory with the group at work
+        room = max(available - state * len(index), 0) if shared and available is not None else available
+        size = group_size(per_run, len(index), len(devices), room, f"the {program_name(env_name, key)} program")
         if size is not None:
             out[(env_name, key)] = size
     return out

@@ -105,8 +105,9 @@ def test_a_small_memory_limit_runs_in_groups_with_one_groups_metrics(four, tmp_p
 
     p = plan_of(SWEEP)
     (cfg,) = p.configs.values()
-    per_run, _ = memory.preflight.run_bytes(cfg, make_trainer(cfg), p.hparams[0])
-    out = _sweep(tmp_path / "groups", "--devices", "4", "--memory-limit", str(4 * per_run))
+    per_run, state = memory.preflight.run_bytes(cfg, make_trainer(cfg), p.hparams[0])
+    limit = 4 * per_run + 6 * state  # a group of 4 runs at work beside the 6 runs' states
+    out = _sweep(tmp_path / "groups", "--devices", "4", "--memory-limit", str(limit))
     timing = next(iter(json.loads((out / "config.json").read_text())["timings"].values()))
     assert (timing["groups"], timing["padded_runs"]) == (2, 2)
     _assert_same(four, out)
