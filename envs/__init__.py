@@ -67,6 +67,7 @@ def _module(module, cls_name, *args):
     """A lazy constructor: envs.<module>.<cls_name>(*args, **options), imported only when built."""
     def build(**options):
         return getattr(importlib.import_module(f"envs.{module}"), cls_name)(*args, **options)
+    build.profile_source = (module, cls_name)
     return build
 
 
@@ -135,6 +136,36 @@ def backend(name: str) -> str:
     return _REGISTRY[canonical(name)].backend
 
 
+PHYSICS = ("faithful", "fast")  # an MJX task's physics profiles; the first is the default
+
+
+def physics_options(physics: str) -> dict:
+    """The `make` options that select a physics profile ({} for the default, which every task has)."""
+    return {} if physics == PHYSICS[0] else {"physics": physics}
+
+
+def check_physics(name: str, physics: str) -> None:
+    """ValueError unless task `name` has the physics profile `physics` (without building it)."""
+    if physics not in PHYSICS:
+        raise ValueError(f"physics={physics!r}; choose from {', '.join(PHYSICS)}")
+    if physics == PHYSICS[0]:
+        return
+    have = [n for n in sorted(_REGISTRY) if fast_profile(n)]
+    if not fast_profile(canonical(name)):
+        raise ValueError(f"{canonical(name)} has no {physics!r} physics profile; tasks that have one: "
+                         f"{', '.join(have) or 'none'}")
+
+
+def fast_profile(name: str) -> bool:
+    """Whether task `name` (a short name) defines a fast physics profile."""
+    entry = _REGISTRY[name]
+    if entry.backend != "mjx" or name.startswith("brax_"):
+        return False
+    module, cls_name = entry.build.profile_source
+    cls = getattr(importlib.import_module(f"envs.{module}"), cls_name)
+    return bool(cls.fast.exclude or cls.fast.options)
+
+
 def requires(name: str) -> str | None:
     """The pip requirement the task `name` needs beyond this package's own (None: nothing)."""
     return _REGISTRY[canonical(name)].requires
@@ -147,5 +178,5 @@ def make(name: str, max_episode_steps: int | None = None, **options) -> EpisodeW
     return EpisodeWrapper(task, max_episode_steps or task.max_episode_steps)
 
 
-__all__ = ["Env", "EnvState", "EpisodeWrapper", "backend", "canonical", "configure_xla", "make",
-           "names", "requires"]
+__all__ = ["PHYSICS", "Env", "EnvState", "EpisodeWrapper", "backend", "canonical", "check_physics",
+           "configure_xla", "fast_profile", "make", "names", "physics_options", "requires"]

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import contextlib
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -48,12 +48,22 @@ class MjxInner:
     memory: Any = ()
 
 
-def load_model(xml: str, **options) -> mujoco.MjModel:
-    """The MjModel of `envs/assets/<xml>`, with `mjOption` fields overridden by `options`.
+def load_model(xml: str, exclude: tuple[tuple[str, str], ...] = (), **options) -> mujoco.MjModel:
+    """The MjModel of `envs/assets/<xml>`, with `mjOption` fields overridden by `options` and
+    an MJCF `<exclude>` for each (body1, body2) name pair in `exclude` (no collision between them).
 
     e.g. `load_model("humanoid.xml", solver=mujoco.mjtSolver.mjSOL_NEWTON)`.
     """
-    model = mujoco.MjModel.from_xml_path(str(ASSETS / xml))
+    if exclude:
+        spec = mujoco.MjSpec.from_file(str(ASSETS / xml))
+        bodies = {b.name for b in spec.bodies}
+        for b1, b2 in exclude:
+            if b1 not in bodies or b2 not in bodies:
+                raise ValueError(f"exclude ({b1!r}, {b2!r}): no such body in {xml}; bodies: {', '.join(sorted(bodies))}")
+            spec.add_exclude(bodyname1=b1, bodyname2=b2)
+        model = spec.compile()
+    else:
+        model = mujoco.MjModel.from_xml_path(str(ASSETS / xml))
     for name, value in options.items():
         if not hasattr(model.opt, name):
             raise ValueError(f"unknown MuJoCo option {name!r} for {xml}")
@@ -62,6 +72,14 @@ def load_model(xml: str, **options) -> mujoco.MjModel:
 
 
 LINESEARCH = ("while", "scan")  # the first is the default
+PHYSICS = ("faithful", "fast")  # the first is the default; envs.PHYSICS is the same
+
+
+class Profile(NamedTuple):
+    """A task's `fast` physics: body pairs MJX no longer collides, and mjOption overrides."""
+
+    exclude: tuple[tuple[str, str], ...] = ()
+    options: dict = {}
 RESET_PASSES = ("forward", "kinematics", "none")
 
 
@@ -103,7 +121,9 @@ class MjxTask:
     constructor override further mjOption fields (e.g. the solver's `iterations`, for speed);
     the task is then no longer Gymnasium's. `linesearch`: "while" (default) stops MJX's Newton
     line search once it has converged, "scan" runs MJX's own fixed-length version; the physics
-    is the same (`envs.mjx_linesearch`; why "while": docs/performance.md).
+    is the same (`envs.mjx_linesearch`; why "while": docs/performance.md). `physics`: "faithful"
+    (default), the model as Gymnasium has it; "fast", the class's `fast` Profile applied (each
+    task's docstring lists its deviations; the measurements behind them: docs/environments.md).
     """
 
     observation_size: int
@@ -114,14 +134,20 @@ class MjxTask:
     needs_cfrc_ext: bool = False
     reset_pass: str = "forward"
     discrete = False
+    fast: Profile = Profile()
 
-    def __init__(self, linesearch: str = LINESEARCH[0], **options):
+    def __init__(self, linesearch: str = LINESEARCH[0], physics: str = PHYSICS[0], **options):
         if linesearch not in LINESEARCH:
             raise ValueError(f"linesearch={linesearch!r}; choose from {', '.join(LINESEARCH)}")
+        if physics not in PHYSICS:
+            raise ValueError(f"physics={physics!r}; choose from {', '.join(PHYSICS)}")
         if self.reset_pass not in RESET_PASSES:
             raise ValueError(f"{type(self).__name__}.reset_pass={self.reset_pass!r}; choose from {', '.join(RESET_PASSES)}")
-        self.linesearch = linesearch
-        self.mj_model = load_model(self.xml, **{**self.options, **options})
+        self.linesearch, self.physics = linesearch, physics
+        if physics == "fast" and self.fast == Profile():
+            raise ValueError(f"{type(self).__name__} has no fast physics profile yet; physics='faithful' is its only one")
+        profile = self.fast if physics == "fast" else Profile()
+        self.mj_model = load_model(self.xml, profile.exclude, **{**self.options, **profile.options, **options})
         self.model = mjx.put_model(self.mj_model)
         self.init_qpos = jnp.asarray(self.mj_model.qpos0)
         self.init_qvel = jnp.zeros(self.mj_model.nv)

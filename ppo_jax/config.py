@@ -34,6 +34,7 @@ class Config:
     critic_hidden_sizes: tuple[int, ...] | None = None  # None: hidden_sizes (separate networks only)
     shared_network: bool = False  # one torso with policy and value heads
     max_episode_steps: int | None = None  # None: the task's own limit
+    physics: str = "faithful"  # an MJX task's physics profile: "faithful" or "fast" (envs.make)
     outer_schedule: str = "exponential"  # sigma_k; exponential with decay 1 is constant
     outer_nesterov: bool = False
     outer_params: str = "all"  # which networks the outer step applies to ("none": plain PPO)
@@ -67,6 +68,8 @@ class Config:
         import envs
 
         envs.canonical(self.env)
+        if self.physics != "faithful":
+            envs.check_physics(self.env, self.physics)
         for name in ("num_envs", "num_steps", "num_minibatches", "num_epochs", "total_env_steps"):
             value = getattr(self, name)
             if not isinstance(value, (int, np.integer)) or value < 1:

@@ -87,7 +87,7 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
     every device, and the metrics are those of all envs. `init` stays the whole run's.
     """
     config.validate()
-    env = envs.make(config.env, config.max_episode_steps)
+    env = envs.make(config.env, config.max_episode_steps, **envs.physics_options(config.physics))
     nets = Networks(config.hidden_sizes, env.action_size, env.discrete, config.shared_network,
                     config.critic_hidden_sizes)
     loss_fn = inner.make_loss_fn(nets, config.kl_estimator, axis_name)
