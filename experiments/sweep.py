@@ -62,6 +62,9 @@ def _parse(argv):
     p.add_argument("--config", action="append", default=[], metavar="NAME=VALUE",
                    help="override a static setting (Config field), e.g. --config num_envs=32; "
                         "a name the sweep's variants set is refused")
+    p.add_argument("--physics", choices=("faithful", "fast"), default=None,
+                   help="the MJX tasks' physics profile (default faithful, as Gymnasium has them; fast: "
+                        "docs/environments.md), the same as --config physics=NAME")
     p.add_argument("--out", help="run folder to write (default: runs/<sweep>-<preset>-<time>)")
     p.add_argument("--progress", type=int, default=DEFAULT_CHUNKS,
                    help="about how many chunks per program (default 20): a bar on a terminal, else about "
@@ -99,14 +102,14 @@ def _parse(argv):
     return p.parse_args(argv)
 
 
-PLAN_FLAGS = ("sweep", "preset", "env", "seeds", "steps", "grid", "set", "config")  # what a plan is made of
+PLAN_FLAGS = ("sweep", "preset", "env", "seeds", "steps", "grid", "set", "config", "physics")  # what a plan is made of
 
 
 def plan_of(argv: list[str]) -> Plan:
     """The Plan that a command line of this module (as config.json's "argv" keeps it) runs."""
     a = _parse(argv)
-    return plan(a.sweep, a.preset, a.env, a.seeds, a.steps, a.grid, parse_overrides(a.set, "set"),
-                parse_overrides(a.config, "config"))
+    config = parse_overrides(a.config, "config") | ({"physics": a.physics} if a.physics else {})
+    return plan(a.sweep, a.preset, a.env, a.seeds, a.steps, a.grid, parse_overrides(a.set, "set"), config)
 
 
 def resume_source(folder, argv) -> tuple[list[str], dict]:
