@@ -83,11 +83,13 @@ class StateError(ValueError):
     """A saved state or its metrics that cannot be read (cut off or corrupt): an input error."""
 
 
-def save_program(path: Path, state, metrics: dict) -> None:
-    """A program's vmapped TrainState (orbax, folder `path`) and its metrics so far (`path`.npz)."""
+def save_program(path: Path, state, metrics: dict, env: str | None = None) -> None:
+    """A program's vmapped TrainState (orbax, folder `path`) and its metrics so far (`path`.npz);
+    given the task's name `env`, only the env state that training reads again (`envs.compact`)."""
+    from envs.compact import compact
     from ppo_jax import checkpoint
 
-    checkpoint.save(path, state)
+    checkpoint.save(path, state if env is None else state.replace(env_state=compact(env, state.env_state)))
     np.savez(path.with_name(path.name + ".npz"), **metrics)
 
 
@@ -107,14 +109,29 @@ def read_metrics(path: Path) -> dict:
     return metrics
 
 
-def restore_program(path: Path, like):
-    """(state, metrics) written by save_program; `like` gives the state's structure."""
-    import jax
+def _restore_state(path: Path, like, env: str | None):
+    """The state at `path` on the host: saved small (`envs.compact`) where `env` is given,
+    whole where it is not or where an older save holds it whole."""
+    from envs.compact import compact, expand
     from ppo_jax import checkpoint
+
+    if env is None:
+        return checkpoint.restore(path, like)
+    try:
+        small = checkpoint.restore(path, like.replace(env_state=compact(env, like.env_state)))
+    except ValueError:  # orbax: the stored tree has more leaves, a whole state
+        return checkpoint.restore(path, like)
+    return small.replace(env_state=expand(env, small.env_state))
+
+
+def restore_program(path: Path, like, env: str | None = None):
+    """(state, metrics) written by save_program; `like` gives the state's structure, and `env`
+    the task's name where save_program was given it."""
+    import jax
 
     metrics = read_metrics(path)
     try:
-        state = jax.device_put(checkpoint.restore(path, like))
+        state = jax.device_put(_restore_state(path, like, env))
     except Exception as e:  # orbax raises many types for a cut-off folder
         raise StateError(f"{path}: the saved state cannot be read, it is cut off or corrupt "
                          f"({type(e).__name__}: {str(e).splitlines()[0][:200] if str(e) else ''})") from None
@@ -168,7 +185,7 @@ def run_program(p: Plan, env_name: str, key: tuple, name: str, chunks: int = 20,
     if saved is None:
         state = init(keys, hp)
     else:
-        state, prior = restore_program(saved, jax.eval_shape(init, keys, hp))
+        state, prior = restore_program(saved, jax.eval_shape(init, keys, hp), env_name)
         parts, start = [prior], int(np.shape(prior["env_steps"])[1])
         progress.message(f"{tag}: resumed from {saved} at iteration {start}")
     remaining = cfg.num_iterations - start

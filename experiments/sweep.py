@@ -145,7 +145,7 @@ def _extra(p: Plan, result: PlanResult, save_state: bool):
             text += p.sweep.evaluate(folder, p, result.programs)
         if save_state:
             for program in result.programs:
-                save_program(folder / "state" / program.name, program.state, program.metrics)
+                save_program(folder / "state" / program.name, program.state, program.metrics, program.env)
             text += ("\nFinal TrainStates (vmapped over the program's runs, in run order): "
                      f"{', '.join('state/' + r.name for r in result.programs)} (`ppo_jax.checkpoint.restore`), "
                      "each with its metrics (`.npz`)"
