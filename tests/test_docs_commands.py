@@ -22,7 +22,7 @@ INLINE = re.compile(r"`([^`]+)`")
 COMMAND = re.compile(r"python -m ((?:experiments|benchmarks)[\w.]*)(.*)")
 # Placeholders of the docs and a value each parses with; "..." (more of the same) is dropped.
 PLACEHOLDERS = {"FOLDER": "runs/a", "OUT": "runs/out", "D": "runs/d", "DIR": "runs/dir", "PATH": "runs/a.gif",
-                "PART": "ant", "PRESET": "quick", "ENV": "hopper", "TASK": "hopper", "N": "2", "S": "60"}
+                "PART": "ant", "PRESET": "quick", "ENV": "hopper", "TASK": "hopper", "N": "2", "S": "60", "SECONDS": "60"}
 SWEEP_NAME = "outer_lr"  # for NAME in the sweep's place
 OVERRIDES = {"--set": "lr=1e-3", "--config": "num_envs=16"}  # for NAME=VALUE after each
 
@@ -107,6 +107,15 @@ def _check_merge(argv: list[str], monkeypatch) -> None:
     _exit_code(merge.main, argv)
 
 
+def _check_reproduce(argv: list[str]) -> None:
+    from experiments import reproduce
+
+    if argv and argv[0] == "NAME":
+        argv = ["early_stop", *argv[1:]]
+    _exit_code(reproduce._parse, argv)
+    reproduce.study_of(reproduce._parse(argv).name)  # an unknown study: ValueError
+
+
 def _check_benchmarks(argv: list[str], monkeypatch) -> None:
     import benchmarks.__main__ as bench
 
@@ -125,6 +134,8 @@ def test_documented_command_parses(command, monkeypatch):
         _check_evaluate(argv)
     elif module == "experiments.merge":
         _check_merge(argv, monkeypatch)
+    elif module == "experiments.reproduce":
+        _check_reproduce(argv)
     elif module == "benchmarks":
         _check_benchmarks(argv, monkeypatch)
     else:  # a script of its own (benchmarks.<part>, an investigation): the module exists
@@ -151,10 +162,10 @@ def test_a_flag_or_preset_that_does_not_exist_fails():
 
 
 def _help(module: str) -> str:
-    from experiments import evaluate, merge, sweep
+    from experiments import evaluate, merge, reproduce, sweep
 
     fn = {"experiments.sweep": sweep._parse, "experiments.evaluate": evaluate._parse,
-          "experiments.merge": merge.main}[module]
+          "experiments.merge": merge.main, "experiments.reproduce": reproduce._parse}[module]
     out = io.StringIO()
     with contextlib.redirect_stdout(out), pytest.raises(SystemExit):
         fn(["--help"])
