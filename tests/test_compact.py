@@ -56,3 +56,19 @@ def test_a_state_of_another_task_is_refused():
                            jax.random.split(jax.random.key(0), 2))
     with pytest.raises(ValueError, match="is not an EnvState of cartpole"):
         compact.compact("cartpole", {"a": state, "b": state})
+
+
+def test_a_whole_state_saved_before_still_restores_and_a_small_one_lacks_the_next_start(tmp_path, assert_trees_equal):
+    from ppo_jax import checkpoint
+
+    trainer = make_trainer(Config(env="cartpole", num_envs=4, num_steps=8, hidden_sizes=(8,)))
+    hp = stack([HParams.make(), HParams.make()])
+    keys = jax.vmap(jax.random.key)(np.arange(2, dtype=np.uint32))
+    state = jax.jit(jax.vmap(trainer.init))(keys, hp)
+    metrics = {"env_steps": np.zeros((2, 0))}
+    save_program(tmp_path / "whole", state, metrics)
+    back, _ = restore_program(tmp_path / "whole", jax.eval_shape(lambda: state), "cartpole")
+    assert_trees_equal(back, state)
+    save_program(tmp_path / "small", state, metrics, "cartpole")
+    assert "next_start" in checkpoint.read(tmp_path / "whole")["env_state"]["info"]
+    assert "next_start" not in checkpoint.read(tmp_path / "small")["env_state"]["info"]
