@@ -50,13 +50,18 @@ STUDIES = {
 }
 
 
+@dataclasses.dataclass(frozen=True)
 class Piece:
-    """One task of a study: its sweep command line and run folder."""
+    """One task of a study and its sweep run folder."""
 
-    def __init__(self, study: Study, env: str, folder: Path):
-        self.env, self.folder = env, folder
-        self.argv = [study.sweep, "--preset", study.preset, "--env", env]
-        self.chunks = study.chunks
+    study: Study
+    env: str
+    folder: Path
+
+    @property
+    def argv(self) -> list[str]:
+        """The sweep's command line of the piece."""
+        return [self.study.sweep, "--preset", self.study.preset, "--env", self.env]
 
     def config(self) -> dict | None:
         """Its config.json, or None where the piece has not started (no folder yet)."""
@@ -95,7 +100,7 @@ class Piece:
         """Continue or start the piece for at most `seconds` (the sweep's exit code)."""
         from experiments import sweep
 
-        budget = ["--max-seconds", f"{seconds:.3f}", "--progress", str(self.chunks)]
+        budget = ["--max-seconds", f"{seconds:.3f}", "--progress", str(self.study.chunks)]
         if self.status() == "partial":
             return sweep.main(["--resume", str(self.folder), *budget])
         return sweep.main([*self.argv, "--out", str(self.folder), "--save-state", "--overwrite", *budget])
