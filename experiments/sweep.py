@@ -147,7 +147,7 @@ def _extra(p: Plan, result: PlanResult, save_state: bool):
             for program in result.programs:
                 save_program(folder / "state" / program.name, program.state, program.metrics, program.env)
             text += ("\nFinal TrainStates (vmapped over the program's runs, in run order): "
-                     f"{', '.join('state/' + r.name for r in result.programs)} (`ppo_jax.checkpoint.restore`), "
+                     f"{', '.join('state/' + r.name for r in result.programs)} (`experiments.runner.restore_program(path, like, env)`; the env state as training reads it again), "
                      "each with its metrics (`.npz`)"
                      + ("; `--resume` continues this folder.\n" if result.partial else ".\n"))
         return text

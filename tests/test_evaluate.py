@@ -10,7 +10,8 @@ import pytest
 import envs
 from benchmarks.investigations import physics_by_action
 from experiments import evaluate, sweep
-from ppo_jax import checkpoint, make_trainer, stack
+from experiments.runner import restore_program
+from ppo_jax import make_trainer, stack
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +36,8 @@ def restored(folder):
     hp = stack([p.hparams[i] for i in index])
     seeds = [p.runs[i]["seed"] for i in index]
     keys = jax.vmap(jax.random.key)(np.array(seeds, dtype=np.uint32))
-    state = checkpoint.restore(folder / "state" / "pendulum-0", jax.eval_shape(jax.vmap(trainer.init), keys, hp))
+    state, _ = restore_program(folder / "state" / "pendulum-0", jax.eval_shape(jax.vmap(trainer.init), keys, hp),
+                               "pendulum")
     return trainer, state, hp, seeds
 
 
