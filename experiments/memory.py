@@ -83,7 +83,13 @@ def group_sizes(p: Plan, devices, limit: int | None = None) -> dict:
         index = p.programs[key]
         per_run, state = preflight.run_bytes(cfg, make_trainer(cfg), p.hparams[index[0]])
         # on the CPU the groups' states, kept between their turns, share the memory with the group at work
-        room = max(available - state * len(index), 0) if shared and available is not None else available
+        kept = state * len(index) if shared and available is not None else 0
+        if kept and kept >= available:
+            raise ValueError(f"the {program_name(env_name, key)} program: its {len(index)} runs need about "
+                             f"{preflight._size(kept)} for their states alone (kept in memory between groups), "
+                             f"more than the {preflight._size(available)} available; lower --seeds or the number "
+                             "of variants, or give a larger --memory-limit")
+        room = available - kept if kept else available
         size = group_size(per_run, len(index), len(devices), room, f"the {program_name(env_name, key)} program")
         if size is not None:
             out[(env_name, key)] = size

@@ -208,7 +208,10 @@ def run_program(p: Plan, env_name: str, key: tuple, name: str, chunks: int = 20,
     if len(devs) > 1 or n_pad or groups > 1:
         progress.message(f"{tag}: {r} runs on {len(devs)} device(s)" + (f" in {groups} groups of {size}" if groups > 1 else "")
                          + (f", padded with {n_pad} copies of the last run (not in the results)" if n_pad else ""))
-    init_one = jax.vmap(lambda seed, h: trainer.init(jax.random.key(seed), h))
+    def init(seed, h):  # named: the compile cache's entry is jit_init
+        return trainer.init(jax.random.key(seed), h)
+
+    init_one = jax.vmap(init)
     out = sharding.runs_sharding(mesh)
     init = jax.jit(init_one, out_shardings=out)
     run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None)), static_argnums=2, donate_argnums=0,
