@@ -59,4 +59,11 @@ PARTS: dict[str, Part] = {
     "heavy_tails_cost": Part("the heavy_tails paper program on inverted_pendulum with the diagnostics and GMOM on and off",
                              (Step("heavy_tails_cost", ("--preset", "paper", "--env", "inverted_pendulum",
                                                         "--iterations", "4")),)),
+    "contact_census": Part("which candidate collision pairs of each MJX task touch, under random, bang-bang, zero and trained policies (any CPU)",
+                           (Step("contact_census", ("--episodes", "50", "--steps", "1000",
+                                                    "--policy", "benchmarks/results/classic_hopper/h200-2026-12-16",
+                                                    "--policy", "benchmarks/results/classic_halfcheetah/h100-2026-12-16",
+                                                    "--policy", "benchmarks/results/classic_walker2d/cpu+h200-2026-12-17")),)),
+    "physics_split": Part("one physics step of every faithful MJX task at 4096 envs: collision, constraints and solver, integrator",
+                          (Step("physics_split", ("--envs", "4096")),)),
 }
