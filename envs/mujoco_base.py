@@ -33,7 +33,7 @@ import numpy as np
 from flax import struct
 from mujoco import mjx
 
-from envs import mjx_linesearch
+from envs import PHYSICS, mjx_linesearch
 from envs.core import EnvState, new_state
 
 ASSETS = Path(__file__).parent / "assets"
@@ -72,7 +72,6 @@ def load_model(xml: str, exclude: tuple[tuple[str, str], ...] = (), **options) -
 
 
 LINESEARCH = ("while", "scan")  # the first is the default
-PHYSICS = ("faithful", "fast")  # the first is the default; envs.PHYSICS is the same
 
 
 class Profile(NamedTuple):

@@ -4,7 +4,6 @@ Each raises ValueError with a one-line message naming the bad value and what is 
   check_output     the run folder can be written (parent writable, not a file, not in the way)
   remove_stale     `<out>.partial-<pid>` pieces left by killed processes are removed
   check_disk       enough free disk for what will be saved
-  check_memory     the runs' state and rollout buffers fit the device's memory
   check_plan       (with saved state) check_disk for every program of a Plan
   number           a command-line number: parsed, finite, named in the error
   read_json        a JSON file, naming the file when it is truncated or corrupt
@@ -135,16 +134,6 @@ def available_memory(device=None) -> int | None:
         return int(info["MemAvailable"].split()[0]) * 1024
     except (OSError, KeyError, ValueError):
         return None
-
-
-def check_memory(per_run_bytes: int, runs: int, available: int | None, what: str) -> None:
-    """Refuse a program whose estimated memory (per run × runs) exceeds what is available."""
-    need = per_run_bytes * runs
-    if available is not None and need > available:
-        fit = max(available // max(per_run_bytes, 1), 0)
-        raise ValueError(f"{what}: {runs} runs need about {_size(need)} ({_size(per_run_bytes)} each), "
-                         f"more than the {_size(available)} available; at most about {fit} runs fit: "
-                         f"lower --seeds or split the sweep")
 
 
 ROLLOUT_FLOATS = 6  # per step besides obs and action: reward, two done flags, value, log-prob, return

@@ -72,13 +72,6 @@ def test_tree_bytes_counts_arrays_shapes_and_keys():
     assert preflight.tree_bytes(tree) == 48 + 2 + 5 * 8
 
 
-def test_memory_check_names_the_estimate():
-    preflight.check_memory(100, 10, 1000, "pendulum")
-    preflight.check_memory(100, 10, None, "pendulum")
-    with pytest.raises(ValueError, match=r"pendulum: 100000 runs need about 9\.5 MB .* at most about 10 runs"):
-        preflight.check_memory(100, 100_000, 1000, "pendulum")
-
-
 def test_available_memory_is_positive():
     assert preflight.available_memory() > 0
 
