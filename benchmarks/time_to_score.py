@@ -1,13 +1,14 @@
 """Wall-clock to Brax PPO's score: Brax PPO and ppo_jax at Brax's config, one card, one call.
 
     python -m benchmarks.time_to_score [--env brax_ant] [--steps 20000000] [--seeds 1,3,8]
-                                       [--evals 21] [--tiny] [--out DIR]
+                                       [--variants brax_config] [--evals 21] [--tiny] [--out DIR]
 
 Brax PPO runs first, with its deterministic evaluation (`deterministic_eval=True`, 128 envs,
 1000 steps) `--evals` times; its final eval return is the score. Then ppo_jax at
 `throughput.BRAX_CONFIGS[env]` with the same protocol in the program (`Config.eval_every`, 128
-envs, 1000 steps), one run and then each count of `--seeds` vmapped in one program, trained in
-chunks of eval_every iterations so that every evaluation has a host-side time. For each:
+envs, 1000 steps), for each of `--variants` (VARIANTS: `brax_config` as it is, `brax_like` with
+Brax's SiLU and constant reward scale 10) each count of `--seeds` vmapped in one program, trained
+in chunks of eval_every iterations so that every evaluation has a host-side time. For each:
   time_to_score_s         from the run's start (compile included) to the first evaluation at
                           or above the score; for vmapped seeds, per seed, the mean over seeds
                           and the last seed to get there;
@@ -39,6 +40,10 @@ from ppo_jax import Config, HParams, evaluation, make_trainer, stack
 MILESTONES = (5_000_000, 10_000_000, 20_000_000)
 EVAL = dict(eval_envs=128, eval_steps=1000)  # Brax's protocol
 TINY_STEPS = 2_000
+VARIANTS = {  # HParams over BRAX_CONFIGS[env]'s (docs/brax_ppo.md says what each changes)
+    "brax_config": {},
+    "brax_like": dict(silu=1.0, reward_scale=10.0, scale_reward=0.0),
+}
 TINY_PPO = dict(num_envs=16, num_steps=10, num_minibatches=4, num_epochs=2, hidden_sizes=(32, 32),
                 critic_hidden_sizes=(32, 32), eval_envs=8, eval_steps=50)
 TINY_BRAX = dict(num_envs=16, batch_size=16, num_minibatches=4, unroll_length=5, num_updates_per_batch=2,
@@ -89,7 +94,7 @@ def ppo_config(env: str, steps: int, evals: int, tiny: bool) -> tuple[Config, HP
         HParams.make(**hp_kw)
 
 
-def ppo_row(cfg: Config, hp: HParams, seeds: int, score: float) -> dict:
+def ppo_row(cfg: Config, hp: HParams, seeds: int, score: float, variant: str = "brax_config") -> dict:
     """ppo_jax's `seeds` runs vmapped, in chunks of eval_every iterations, timed per chunk."""
     t0 = time.perf_counter()
     trainer = make_trainer(cfg)
@@ -117,7 +122,7 @@ def ppo_row(cfg: Config, hp: HParams, seeds: int, score: float) -> dict:
     steady = lambda s: None if s is None else s - compile_s
     reached = [s for s in per_seed if s is not None]
     all_s = max(reached) if len(reached) == seeds else None
-    return {"seeds": seeds, "setup_s": setup_s, "compile_s": compile_s, "wall_s": wall_s,
+    return {"variant": variant, "hparams": hp.to_json(), "seeds": seeds, "setup_s": setup_s, "compile_s": compile_s, "wall_s": wall_s,
             "steady_env_steps_per_s": seeds * (steps[-1] - steps[0]) / max(times[-1] - times[0], 1e-9)
             if len(steps) > 1 else None,
             "eval_s": eval_s, "evaluations": len(steps),
@@ -159,16 +164,19 @@ def _markdown(result: dict) -> str:
              f"| Brax PPO | {b['wall_s']:.1f} | — | {_s(b['time_to_score_s'])} | — | — | {b['final_eval_return']:.1f} |"]
     for r in result["ppo_jax"]:
         t, st = r["time_to_score_s"], r["steady_time_to_score_s"]
-        lines.append(f"| ppo_jax × {r['seeds']} | {r['wall_s']:.1f} | {r['compile_s']:.1f} | {_s(t['all_seeds'])} "
+        lines.append(f"| {_name(r)} | {r['wall_s']:.1f} | {r['compile_s']:.1f} | {_s(t['all_seeds'])} "
                      f"(mean of seeds: {_s(t['mean_of_seeds'])}) | {_s(st['all_seeds'])} | {r['eval_s']:.3f} | "
                      f"{r['final_eval_return']['mean']:.1f} |")
     lines += ["", "| run | " + " | ".join(f"return at {m / 1e6:g}M" for m in MILESTONES) + " |",
               "|---|" + "---|" * len(MILESTONES)]
-    for name, at in [("Brax PPO", b["returns_at"])] + [(f"ppo_jax × {r['seeds']}", r["returns_at"])
-                                                       for r in result["ppo_jax"]]:
+    for name, at in [("Brax PPO", b["returns_at"])] + [(_name(r), r["returns_at"]) for r in result["ppo_jax"]]:
         cells = [f"{at[str(m)]['return']:.1f} ({at[str(m)]['step']:,})" if str(m) in at else "—" for m in MILESTONES]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _name(row: dict) -> str:
+    return f"ppo_jax {row.get('variant', 'brax_config')} × {row['seeds']}"
 
 
 def _s(x) -> str:
@@ -180,6 +188,7 @@ def main(argv=None) -> int:
     p.add_argument("--env", default="brax_ant", help="a Brax task of ours: brax_ant, brax_humanoid, brax_hopper, ...")
     p.add_argument("--steps", type=int, default=None, help="env steps of every run (default 20M; --tiny: 2,000)")
     p.add_argument("--seeds", default="1,3,8", help="ppo_jax seed counts, each one vmapped program")
+    p.add_argument("--variants", default="brax_config", help=f"ppo_jax variants, of {', '.join(VARIANTS)}")
     p.add_argument("--evals", type=int, default=21, help="evaluations per run, the first at step 0 for Brax")
     p.add_argument("--tiny", action="store_true", help="tiny settings for a CPU smoke run")
     p.add_argument("--out", default=os.environ.get("OUT") or "runs/benchmarks")
@@ -195,6 +204,10 @@ def main(argv=None) -> int:
         p.error(f"--seeds {a.seeds}: whole numbers separated by commas")
     if any(s < 1 for s in seeds):
         p.error(f"--seeds {a.seeds}: each count must be >= 1")
+    variants = a.variants.split(",")
+    bad = [v for v in variants if v not in VARIANTS]
+    if bad:
+        p.error(f"--variants {a.variants}: {', '.join(bad)} not one of {', '.join(VARIANTS)}")
     cfg, hp = ppo_config(a.env, a.steps, a.evals, a.tiny)  # refused here, before anything compiles
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -214,10 +227,10 @@ def main(argv=None) -> int:
     score = result["brax_ppo"]["final_eval_return"]
     print(f"BRAX_PPO score {score:.1f}, reached at {_s(result['brax_ppo']['time_to_score_s'])} s", flush=True)
     result["ppo_jax"] = []
-    for n in seeds:
-        result["ppo_jax"].append(ppo_row(cfg, hp, n, score))
+    for variant, n in [(v, n) for v in variants for n in seeds]:
+        result["ppo_jax"].append(ppo_row(cfg, HParams.make(**{**hp.to_json(), **VARIANTS[variant]}), n, score, variant))
         r = result["ppo_jax"][-1]
-        print(f"PPO_JAX × {n}: final eval return {r['final_eval_return']['mean']:.1f}, time to score "
+        print(f"PPO_JAX {variant} × {n}: final eval return {r['final_eval_return']['mean']:.1f}, time to score "
               f"{_s(r['time_to_score_s']['all_seeds'])} s (compile {r['compile_s']:.1f} s, one evaluation "
               f"{r['eval_s']:.3f} s)", flush=True)
         save()
