@@ -23,17 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.files import write_atomic
+from experiments.files import folder_status, write_atomic
 
 PROFILES = ("faithful", "fast")
-
-
-def _complete(folder: Path) -> bool | None:
-    """True/False from a run folder's config.json; None where there is none yet."""
-    try:
-        return bool(json.loads((folder / "config.json").read_text()).get("complete", True))
-    except FileNotFoundError:
-        return None
 
 
 def run_profile(task: str, physics: str, preset: str, folder: Path, seconds: float | None) -> bool:
@@ -41,10 +33,10 @@ def run_profile(task: str, physics: str, preset: str, folder: Path, seconds: flo
     from experiments import sweep
 
     budget = [] if seconds is None else ["--max-seconds", f"{max(seconds, 1.0):.0f}"]
-    state = _complete(folder)
-    if state:
+    state = folder_status(folder)
+    if state == "done":
         return True
-    if state is None:
+    if state == "not started":
         args = ["classic", "--preset", preset, "--env", task, "--physics", physics, "--out", str(folder),
                 "--save-state", *budget]
     else:
@@ -52,7 +44,7 @@ def run_profile(task: str, physics: str, preset: str, folder: Path, seconds: flo
     rc = sweep.main(args)
     if rc not in (0, None):
         raise SystemExit(f"experiments.sweep {' '.join(args)} exited with {rc}")
-    return bool(_complete(folder))
+    return folder_status(folder) == "done"
 
 
 def final_returns(folder: Path) -> np.ndarray:
@@ -111,7 +103,7 @@ def main(argv=None) -> int:
     for i, (t, p) in enumerate(folders):
         share = None if deadline is None else (deadline - time.perf_counter()) / (len(folders) - i)
         if share is not None and share < 1:
-            done[(t, p)] = bool(_complete(args.out / f"{t}-{p}"))
+            done[(t, p)] = folder_status(args.out / f"{t}-{p}") == "done"
             continue
         done[(t, p)] = run_profile(t, p, args.preset, args.out / f"{t}-{p}", share)
     rows = [compare(t, args.out) for t in args.tasks if done[(t, "faithful")] and done[(t, "fast")]]

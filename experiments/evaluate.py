@@ -69,8 +69,20 @@ def renderable(env_name: str) -> bool:
     return envs.backend(env_name) == "mjx" and hasattr(envs.make(env_name).env, "set_state")
 
 
+def policy_state(state):
+    """The part of a (vmapped) TrainState that the policy reads, params and obs_stats, on the host
+    (the rest None): a play program's inputs, and so its compiled form and compile-cache entry, are
+    then the same for a trained state, sharded or not, and for one restored from a run folder."""
+    import jax
+
+    part = state.replace(opt_state=None, outer_state=None, env_state=None, return_stats=None, returns=None,
+                         beta=None, key=None, iteration=None)
+    return jax.tree.map(np.asarray, jax.device_get(part))
+
+
 def make_play(trainer, episodes: int, sums: tuple[str, ...] = (), starts: tuple[str, ...] = ()):
-    """play(state, hp, key, use_random=False) -> evaluation.Episodes; vmappable over runs.
+    """play(state, hp, key, use_random=False) -> evaluation.Episodes; vmappable over runs; state:
+    a TrainState, or its `policy_state`.
 
     `evaluation.play` on the unwrapped task with the trainer's time limit and the greedy policy
     of (state, hp), or uniform random actions where use_random (a traced bool).
@@ -173,7 +185,7 @@ def evaluate(folder: Path, config: dict, p: Plan, episodes: int, seed: int, log=
         log(f"{r.env}: {len(r.index)} runs × {episodes} episodes of up to "
             f"{r.trainer.env.max_episode_steps} steps, deterministic (compiling)")
         play = jax.jit(jax.vmap(make_play(r.trainer, episodes), in_axes=(0, 0, None)))
-        played = jax.device_get(play(r.state, r.hp, jax.random.key(seed)))
+        played = jax.device_get(play(policy_state(r.state), r.hp, jax.random.key(seed)))
         ret, length = played.returns, played.lengths
         for j, i in enumerate(r.index):
             run = run_of[(r.env, p.runs[i]["variant"], p.runs[i]["seed"])]

@@ -76,3 +76,12 @@ def fsync_tree(folder: Path):
     finally:
         os.close(fd)
 
+
+def folder_status(folder) -> str:
+    """A run folder's progress from its config.json: "not started" (none yet), "partial" or "done"."""
+    from experiments.preflight import read_json
+
+    path = Path(folder) / "config.json"
+    if not path.is_file():
+        return "not started"
+    return "done" if read_json(path).get("complete", True) else "partial"

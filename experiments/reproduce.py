@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments import backend, preflight
+from experiments.files import folder_status
 
 DEFAULT_ROOT = Path("runs/reproduce")
 
@@ -91,10 +92,7 @@ class Piece:
         return done, total
 
     def status(self) -> str:
-        config = self.config()
-        if config is None:
-            return "not started"
-        return "done" if config.get("complete", True) else "partial"
+        return folder_status(self.folder)
 
     def run(self, seconds: float) -> int:
         """Continue or start the piece for at most `seconds` (the sweep's exit code)."""
