@@ -9,9 +9,11 @@ For each task, the `classic` sweep (PPO at CleanRL's settings; the paper preset:
 --max-seconds, each folder gets its share of the budget and stops at a chunk boundary; running the
 command again resumes the partial ones, so a study goes in pieces on any machine. Once both
 folders of a task are complete it writes <out>/physics_learning.json and prints, per task, each
-profile's final return (the last 50 episodes per run: mean and 95% interval over seeds) and
-Welch's test of fast − faithful: "no difference found" where the 95% interval of the difference
-holds 0, else "different".
+profile's final return (the last 50 episodes per run) and mean return over training (the area
+under the learning curve), each as mean and 95% interval over seeds, and per measure Welch's test
+of fast − faithful: "no difference found" where the 95% interval of the difference
+holds 0 (where every seed of both ended alike, where the difference is 0), else "different";
+"inconclusive" with fewer than 2 finite seeds a side.
 """
 from __future__ import annotations
 
@@ -47,34 +49,58 @@ def run_profile(task: str, physics: str, preset: str, folder: Path, seconds: flo
     return folder_status(folder) == "done"
 
 
-def final_returns(folder: Path) -> np.ndarray:
-    """float [R]: each run's mean return over its last 50 episodes (NaN: diverged or none)."""
+def run_returns(folder: Path) -> dict[str, np.ndarray]:
+    """Per run, float [R] (NaN: diverged or none): "final", the mean return of its last 50
+    episodes; "training_mean", the mean of its logged returns over all iterations (the area
+    under its learning curve over the steps, which also sees how fast it got there)."""
     from experiments.report import load_run_folder
     from experiments.tables import last_episodes_return
 
     rows = load_run_folder(folder)["rows"]
     runs = np.unique(rows["run"])
     per_run = lambda name: np.stack([rows[name][rows["run"] == r] for r in runs])
-    final = last_episodes_return(per_run("episode_return"), per_run("episodes"))
+    returns = per_run("episode_return")
+    final = last_episodes_return(returns, per_run("episodes"))
+    seen = np.isfinite(returns)
+    training = np.where(seen, returns, 0.0).sum(1) / np.maximum(seen.sum(1), 1)
+    training = np.where(seen.any(1), training, np.nan)
     diverged = np.asarray([rows["diverged"][rows["run"] == r].max() for r in runs], bool)
-    return np.where(diverged, np.nan, final)
+    return {"final": np.where(diverged, np.nan, final), "training_mean": np.where(diverged, np.nan, training)}
+
+
+MEASURES = {"final": "final return", "training_mean": "mean return over training"}
 
 
 def compare(task: str, out: Path) -> dict:
-    """The task's row: per profile its final returns and interval; Welch's fast − faithful."""
+    """The task's row: per profile and measure the runs' values and their interval; per measure
+    Welch's fast − faithful and its verdict."""
     from experiments.compare import welch
     from experiments.stats import mean_ci
 
     row = {"task": task}
-    for physics in PROFILES:
-        f = final_returns(out / f"{task}-{physics}")
-        mean, low, high, n = mean_ci(f)
-        row[physics] = {"final_returns": f.tolist(), "mean": float(mean), "ci95": [float(low), float(high)],
-                        "seeds": int(n)}
-    w = welch(row["fast"]["final_returns"], row["faithful"]["final_returns"])
-    row["fast_minus_faithful"] = {"difference": w.difference, "ci95": [w.low, w.high], "p": w.p_value}
-    row["verdict"] = "no difference found" if w.low <= 0 <= w.high else "different"
+    values = {p: run_returns(out / f"{task}-{p}") for p in PROFILES}
+    for measure in MEASURES:
+        row[measure] = {}
+        for physics in PROFILES:
+            v = values[physics][measure]
+            mean, low, high, n = mean_ci(v)
+            row[measure][physics] = {"runs": v.tolist(), "mean": float(mean), "ci95": [float(low), float(high)],
+                                     "seeds": int(n)}
+        w = welch(values["fast"][measure], values["faithful"][measure])
+        row[measure]["fast_minus_faithful"] = {"difference": w.difference, "ci95": [w.low, w.high], "p": w.p_value,
+                                               "verdict": verdict(w)}
     return row
+
+
+def verdict(w) -> str:
+    """"no difference found" where the 95% interval of fast − faithful holds 0, else "different";
+    where every seed of both sides ended alike (no interval: Welch's variance is 0) the difference
+    itself decides; with fewer than 2 finite seeds a side, "inconclusive"."""
+    if min(w.n_a, w.n_b) < 2:
+        return "inconclusive"
+    if np.isnan(w.low):
+        return "no difference found" if w.difference == 0 else "different"
+    return "no difference found" if w.low <= 0 <= w.high else "different"
 
 
 def main(argv=None) -> int:
@@ -111,11 +137,13 @@ def main(argv=None) -> int:
     write_atomic(args.out / "physics_learning.json",
                  json.dumps({"preset": args.preset, "results": rows, "pending": pending}, indent=1) + "\n")
     for r in rows:
-        d = r["fast_minus_faithful"]
-        cells = "  ".join(f"{p} {r[p]['mean']:.1f} [{r[p]['ci95'][0]:.1f}, {r[p]['ci95'][1]:.1f}] ({r[p]['seeds']} seeds)"
-                          for p in PROFILES)
-        print(f"{r['task']}: {cells}; fast − faithful {d['difference']:+.1f} [{d['ci95'][0]:+.1f}, "
-              f"{d['ci95'][1]:+.1f}]: {r['verdict']}")
+        for measure, label in MEASURES.items():
+            m = r[measure]
+            d = m["fast_minus_faithful"]
+            cells = "  ".join(f"{p} {m[p]['mean']:.1f} [{m[p]['ci95'][0]:.1f}, {m[p]['ci95'][1]:.1f}] "
+                              f"({m[p]['seeds']} seeds)" for p in PROFILES)
+            print(f"{r['task']}, {label}: {cells}; fast − faithful {d['difference']:+.1f} [{d['ci95'][0]:+.1f}, "
+                  f"{d['ci95'][1]:+.1f}]: {d['verdict']}")
     if pending:
         print(f"partial: {', '.join(pending)}; run the command again to resume")
     return 0

@@ -60,27 +60,41 @@ def test_drift_is_zero_for_a_change_that_does_nothing_and_not_for_euler():
     assert v["fast"]["error"] == v["euler"]["error"]  # fast = Euler + the cap, which changes nothing here
 
 
-def _folder(path, finals, episodes=60):
-    """A run folder whose run r finished `episodes` episodes of return finals[r] in its last iteration."""
+def _folder(path, finals, episodes=60, diverged=()):
+    """A run folder whose run r finished `episodes` episodes of return finals[r] in its last
+    iteration; the runs in `diverged` are marked diverged."""
     path.mkdir()
     (path / "config.json").write_text(json.dumps({"complete": True}))
     lines = ["run,diverged,episode_return,episodes"]
     for r, f in enumerate(finals):
-        lines += [f"{r},0,0.0,5", f"{r},0,{f},{episodes}"]
+        d = int(r in diverged)
+        lines += [f"{r},{d},0.0,5", f"{r},{d},{f},{episodes}"]
     (path / "metrics.csv").write_text("\n".join(lines) + "\n")
 
 
 def test_learning_verdict_from_final_returns(tmp_path):
+    verdict = lambda task, measure="final": physics_learning.compare(task, tmp_path)[measure]["fast_minus_faithful"]["verdict"]
     _folder(tmp_path / "hopper-faithful", [100.0, 110.0, 120.0])
     _folder(tmp_path / "hopper-fast", [101.0, 109.0, 121.0])
     row = physics_learning.compare("hopper", tmp_path)
-    assert row["faithful"]["final_returns"] == [100.0, 110.0, 120.0] and row["faithful"]["mean"] == 110.0
-    assert row["fast_minus_faithful"]["difference"] == pytest.approx(1 / 3)
-    assert row["verdict"] == "no difference found"
+    assert row["final"]["faithful"]["runs"] == [100.0, 110.0, 120.0] and row["final"]["faithful"]["mean"] == 110.0
+    assert row["training_mean"]["faithful"]["runs"] == [50.0, 55.0, 60.0]  # the two iterations' returns, 0 and final
+    assert row["final"]["fast_minus_faithful"]["difference"] == pytest.approx(1 / 3)
+    assert verdict("hopper") == "no difference found" and verdict("hopper", "training_mean") == "no difference found"
     _folder(tmp_path / "ant-faithful", [100.0, 101.0, 102.0])
     _folder(tmp_path / "ant-fast", [200.0, 201.0, 202.0])
     row = physics_learning.compare("ant", tmp_path)
-    assert row["fast_minus_faithful"]["ci95"][0] > 0 and row["verdict"] == "different"
+    assert row["final"]["fast_minus_faithful"]["ci95"][0] > 0 and verdict("ant") == "different"
+    # every seed at the same return (InvertedPendulum's 1000 on both): no interval, the difference decides
+    _folder(tmp_path / "ip-faithful", [1000.0] * 3)
+    _folder(tmp_path / "ip-fast", [1000.0] * 3)
+    assert verdict("ip") == "no difference found"
+    _folder(tmp_path / "idp-faithful", [1000.0] * 3)
+    _folder(tmp_path / "idp-fast", [990.0] * 3)
+    assert verdict("idp") == "different"
+    _folder(tmp_path / "one-faithful", [1000.0] * 3, diverged=(1, 2))  # one seed left
+    _folder(tmp_path / "one-fast", [1000.0] * 3)
+    assert verdict("one") == "inconclusive"
 
 
 def test_learning_benchmark_refuses_a_task_without_a_fast_profile(capsys):
