@@ -139,8 +139,13 @@ def restore_program(path: Path, like, env: str | None = None, physics: str = "fa
     try:
         state = jax.device_put(_restore_state(path, like, env, physics))
     except Exception as e:  # orbax raises many types for a cut-off folder
+        first = str(e).splitlines()[0][:200] if str(e) else ""
+        if "tree structures do not match" in first:  # complete, but not the layout this program has
+            raise StateError(f"{path}: the saved state has another layout than this program's state (saved "
+                             f"with another physics profile or another version of ppo_jax), so it cannot be "
+                             f"resumed; delete the folder to start it again") from None
         raise StateError(f"{path}: the saved state cannot be read, it is cut off or corrupt "
-                         f"({type(e).__name__}: {str(e).splitlines()[0][:200] if str(e) else ''})") from None
+                         f"({type(e).__name__}: {first})") from None
     done = int(np.asarray(state.iteration).reshape(-1)[0])
     if np.shape(metrics["env_steps"])[1] != done:
         raise StateError(f"{path}: the state is at iteration {done} but its metrics hold "

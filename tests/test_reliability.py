@@ -205,3 +205,15 @@ def test_a_cut_off_orbax_state_is_named(tmp_path):
             f.write_bytes(f.read_bytes()[: f.stat().st_size // 2])
     with pytest.raises(StateError, match="cartpole-0: the saved state cannot be read, it is cut off"):
         restore_program(path, jax.eval_shape(lambda: state))
+
+
+def test_a_state_of_another_layout_is_named_as_such(tmp_path):
+    """A complete save whose tree is not the program's (another profile or version): not "corrupt"."""
+    import jax
+
+    from experiments.runner import StateError, restore_program, save_program
+
+    path = tmp_path / "state" / "cartpole-0"
+    save_program(path, {"w": np.zeros(3)}, {"env_steps": np.zeros((1, 1))})
+    with pytest.raises(StateError, match="cartpole-0: the saved state has another layout than this program's"):
+        restore_program(path, jax.eval_shape(lambda: {"w": np.zeros(3), "b": np.zeros(2)}))
