@@ -11,9 +11,9 @@ command again resumes the partial ones, so a study goes in pieces on any machine
 folders of a task are complete it writes <out>/physics_learning.json and prints, per task, each
 profile's final return (the last 50 episodes per run) and mean return over training (the area
 under the learning curve), each as mean and 95% interval over seeds, and per measure Welch's test
-of fast − faithful: "no difference found" where the 95% interval of the difference
-holds 0 (where every seed of both ended alike, where the difference is 0), else "different";
-"inconclusive" with fewer than 2 finite seeds a side.
+of fast − faithful: "no difference found" where the 95% interval of the difference holds 0
+(where every seed of both sides ends alike, so that there is no interval: where the difference
+is 0), else "different"; "inconclusive" with fewer than 2 finite seeds a side.
 """
 from __future__ import annotations
 
@@ -54,6 +54,7 @@ def run_returns(folder: Path) -> dict[str, np.ndarray]:
     episodes; "training_mean", the mean of its logged returns over all iterations (the area
     under its learning curve over the steps, which also sees how fast it got there)."""
     from experiments.report import load_run_folder
+    from experiments.stats import nanmean
     from experiments.tables import last_episodes_return
 
     rows = load_run_folder(folder)["rows"]
@@ -61,9 +62,7 @@ def run_returns(folder: Path) -> dict[str, np.ndarray]:
     per_run = lambda name: np.stack([rows[name][rows["run"] == r] for r in runs])
     returns = per_run("episode_return")
     final = last_episodes_return(returns, per_run("episodes"))
-    seen = np.isfinite(returns)
-    training = np.where(seen, returns, 0.0).sum(1) / np.maximum(seen.sum(1), 1)
-    training = np.where(seen.any(1), training, np.nan)
+    training = nanmean(returns, axis=1)
     diverged = np.asarray([rows["diverged"][rows["run"] == r].max() for r in runs], bool)
     return {"final": np.where(diverged, np.nan, final), "training_mean": np.where(diverged, np.nan, training)}
 

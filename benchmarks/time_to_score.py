@@ -83,15 +83,15 @@ def brax_row(env: str, steps: int, evals: int, tiny: bool) -> dict:
     return row
 
 
-def ppo_config(env: str, steps: int, evals: int, tiny: bool) -> tuple[Config, HParams]:
-    """Brax's config with its evaluation every ~steps/(evals − 1) env steps; the run rounded up to
-    whole chunks of eval_every iterations."""
+def ppo_config(env: str, steps: int, evals: int, tiny: bool, variant: str = "brax_config") -> tuple[Config, HParams]:
+    """Brax's config with its evaluation every ~steps/(evals − 1) env steps, the run rounded up to
+    whole chunks of eval_every iterations; the HParams of VARIANTS[variant]."""
     cfg_kw, hp_kw = BRAX_CONFIGS.get(env, BRAX_CONFIGS["brax_ant"])
     cfg = Config(env=env, **{**cfg_kw, **EVAL, **(TINY_PPO if tiny else {})})
     every = max(1, round(steps / max(evals - 1, 1) / cfg.batch_size))
     chunks = -(-steps // (every * cfg.batch_size))
     return cfg.replace(eval_every=every, total_env_steps=chunks * every * cfg.batch_size).validate(), \
-        HParams.make(**hp_kw)
+        HParams.make(**{**hp_kw, **VARIANTS[variant]})
 
 
 def ppo_row(cfg: Config, hp: HParams, seeds: int, score: float, variant: str = "brax_config") -> dict:
@@ -228,7 +228,8 @@ def main(argv=None) -> int:
     print(f"BRAX_PPO score {score:.1f}, reached at {_s(result['brax_ppo']['time_to_score_s'])} s", flush=True)
     result["ppo_jax"] = []
     for variant, n in [(v, n) for v in variants for n in seeds]:
-        result["ppo_jax"].append(ppo_row(cfg, HParams.make(**{**hp.to_json(), **VARIANTS[variant]}), n, score, variant))
+        result["ppo_jax"].append(ppo_row(cfg, ppo_config(a.env, a.steps, a.evals, a.tiny, variant)[1], n, score,
+                                         variant))
         r = result["ppo_jax"][-1]
         print(f"PPO_JAX {variant} × {n}: final eval return {r['final_eval_return']['mean']:.1f}, time to score "
               f"{_s(r['time_to_score_s']['all_seeds'])} s (compile {r['compile_s']:.1f} s, one evaluation "

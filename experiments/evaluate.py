@@ -80,6 +80,16 @@ def policy_state(state):
     return jax.tree.map(np.asarray, jax.device_get(part))
 
 
+def play_runs(trainer, episodes: int, sums: tuple[str, ...] = ()):
+    """play(state, hp, key, use_random=False) -> evaluation.Episodes [runs, episodes] of a
+    program's runs: `make_play` vmapped and jitted, given each state's `policy_state`."""
+    import jax
+    import jax.numpy as jnp
+
+    jitted = jax.jit(jax.vmap(make_play(trainer, episodes, sums), in_axes=(0, 0, None, None)))
+    return lambda state, hp, key, use_random=False: jitted(policy_state(state), hp, key, jnp.asarray(use_random))
+
+
 def make_play(trainer, episodes: int, sums: tuple[str, ...] = (), starts: tuple[str, ...] = ()):
     """play(state, hp, key, use_random=False) -> evaluation.Episodes; vmappable over runs; state:
     a TrainState, or its `policy_state`.
@@ -184,8 +194,7 @@ def evaluate(folder: Path, config: dict, p: Plan, episodes: int, seed: int, log=
     for r in restore_programs(folder, p, log):
         log(f"{r.env}: {len(r.index)} runs × {episodes} episodes of up to "
             f"{r.trainer.env.max_episode_steps} steps, deterministic (compiling)")
-        play = jax.jit(jax.vmap(make_play(r.trainer, episodes), in_axes=(0, 0, None)))
-        played = jax.device_get(play(policy_state(r.state), r.hp, jax.random.key(seed)))
+        played = jax.device_get(play_runs(r.trainer, episodes)(r.state, r.hp, jax.random.key(seed)))
         ret, length = played.returns, played.lengths
         for j, i in enumerate(r.index):
             run = run_of[(r.env, p.runs[i]["variant"], p.runs[i]["seed"])]

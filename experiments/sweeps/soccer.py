@@ -46,16 +46,14 @@ def play_policies(trainer, trained, initial, hp, key, episodes: int) -> dict[str
     """{policy: {stat: float [r, episodes]}} for trained, random and untrained, from the same
     starts; trained / initial: vmapped TrainStates of r runs."""
     import jax
-    import jax.numpy as jnp
 
-    from experiments.evaluate import make_play, policy_state
+    from experiments.evaluate import play_runs
 
-    play = jax.jit(jax.vmap(make_play(trainer, episodes, sums=("ball_progress", "scored")),
-                            in_axes=(0, 0, None, None)))
+    play = play_runs(trainer, episodes, sums=("ball_progress", "scored"))
     out = {}
     for name, state, use_random in (("trained", trained, False), ("random", trained, True),
                                     ("untrained", initial, False)):
-        e = jax.device_get(play(policy_state(state), hp, key, jnp.asarray(use_random)))
+        e = jax.device_get(play(state, hp, key, use_random))
         scored = np.asarray(e.info["scored"])
         out[name] = {"ball_progress": np.asarray(e.info["ball_progress"]), "scored": scored,
                      "fell": np.asarray(e.terminated) - scored, "length": np.asarray(e.lengths),
