@@ -7,7 +7,8 @@ the observation normalizer is the one the run trained with. Training returns, wh
 folder's summary reports, come from the stochastic policy while it was still changing; these
 are the returns of the final policy itself.
 
-Writes FOLDER/eval.csv (run, env, variant, seed, episode, return, length; written whole or not
+Writes FOLDER/eval.csv (run, env, variant, seed, episode, return, length, and the totals the
+sweep's own evaluation keeps, e.g. the soccer sweep's ball_progress and scored; written whole or not
 at all) and prints the mean per run and per variant; a sweep with an evaluation of its own (the
 soccer sweep's result.md) runs it too. `--gif PATH` (or .mp4) renders one episode
 of the best run, or of `--run N`.
@@ -82,27 +83,25 @@ def policy_state(state):
 
 def play_runs(trainer, episodes: int, sums: tuple[str, ...] = ()):
     """play(state, hp, key, use_random=False) -> evaluation.Episodes [runs, episodes] of a
-    program's runs: `make_play` vmapped and jitted, given each state's `policy_state`."""
+    program's runs, each with the greedy policy of its (state, hp) (or uniform random actions
+    where use_random), all from the same starts: `evaluation.play` over the run axis on the
+    unwrapped task with the trainer's time limit, jitted, given each state's `policy_state` and
+    the HParams on the host."""
     import jax
     import jax.numpy as jnp
 
-    jitted = jax.jit(jax.vmap(make_play(trainer, episodes, sums), in_axes=(0, 0, None, None)))
-    return lambda state, hp, key, use_random=False: jitted(policy_state(state), hp, key, jnp.asarray(use_random))
-
-
-def make_play(trainer, episodes: int, sums: tuple[str, ...] = (), starts: tuple[str, ...] = ()):
-    """play(state, hp, key, use_random=False) -> evaluation.Episodes; vmappable over runs; state:
-    a TrainState, or its `policy_state`.
-
-    `evaluation.play` on the unwrapped task with the trainer's time limit and the greedy policy
-    of (state, hp), or uniform random actions where use_random (a traced bool).
-    """
     task, limit = trainer.env.env, trainer.env.max_episode_steps
-    act = greedy(trainer)
+    act = jax.vmap(greedy(trainer))
 
-    def play(state, hp, key, use_random=False):
+    @jax.jit
+    def played(state, hp, key, use_random):
+        runs = jax.tree.leaves(hp)[0].shape[0]
         return evaluation.play(task, limit, lambda obs: act(state, obs, hp), key, episodes, use_random,
-                               sums, starts)
+                               sums, runs=runs)
+
+    def play(state, hp, key, use_random=False):  # every input on the host: one program however placed
+        hp = jax.tree.map(np.asarray, jax.device_get(hp))
+        return played(policy_state(state), hp, key, jnp.asarray(use_random))
 
     return play
 
@@ -181,9 +180,8 @@ def sweep_evaluation(folder: Path, config: dict, p: Plan, log=print) -> str | No
 
 
 def evaluate(folder: Path, config: dict, p: Plan, episodes: int, seed: int, log=print):
-    """Rows {run, env, variant, seed, episode, return, length} of every run's episodes, and
-    {run: Policy} for rendering; config and p as
-    `load_folder` gives them."""
+    """Rows {run, env, variant, seed, episode, return, length, *p.sweep.play_sums} of every run's
+    episodes, and {run: Policy} for rendering; config and p as `load_folder` gives them."""
     import jax
 
     if not config.get("complete", True):
@@ -194,14 +192,16 @@ def evaluate(folder: Path, config: dict, p: Plan, episodes: int, seed: int, log=
     for r in restore_programs(folder, p, log):
         log(f"{r.env}: {len(r.index)} runs × {episodes} episodes of up to "
             f"{r.trainer.env.max_episode_steps} steps, deterministic (compiling)")
-        played = jax.device_get(play_runs(r.trainer, episodes)(r.state, r.hp, jax.random.key(seed)))
+        sums = p.sweep.play_sums
+        played = jax.device_get(play_runs(r.trainer, episodes, sums)(r.state, r.hp, jax.random.key(seed)))
         ret, length = played.returns, played.lengths
         for j, i in enumerate(r.index):
             run = run_of[(r.env, p.runs[i]["variant"], p.runs[i]["seed"])]
             policies[run] = Policy(r.trainer, r.state, r.hp, j)
             rows += [{"run": run, "env": r.env, "variant": p.runs[i]["variant"],
                       "seed": p.runs[i]["seed"], "episode": e, "return": float(ret[j, e]),
-                      "length": int(length[j, e])} for e in range(episodes)]
+                      "length": int(length[j, e]), **{k: float(played.info[k][j, e]) for k in sums}}
+                     for e in range(episodes)]
     if not rows:
         raise ValueError(f"{folder}: no saved program state to evaluate")
     return sorted(rows, key=lambda r: (r["run"], r["episode"])), policies

@@ -160,9 +160,22 @@ def initial_state(p: Plan, env_name: str, key: tuple):
 
     index = p.programs[key]
     trainer = make_trainer(p.configs[(env_name, key)])
-    hp = stack([p.hparams[i] for i in index])
-    keys = jax.vmap(jax.random.key)(np.array([p.runs[i]["seed"] for i in index], dtype=np.uint32))
-    return trainer, jax.jit(jax.vmap(trainer.init))(keys, hp), hp
+    m = sharding.mesh(jax.local_devices()[:1])  # placed as run_program places one device's runs
+    hp = sharding.place(jax.device_get(stack([p.hparams[i] for i in index])), m)
+    seeds = sharding.place(np.array([p.runs[i]["seed"] for i in index], dtype=np.uint32), m)
+    init = jax.jit(init_runs(trainer), out_shardings=sharding.runs_sharding(m))
+    return trainer, init(seeds, hp), hp
+
+
+def init_runs(trainer):
+    """init(seeds uint32 [r], hp [r]) -> the runs' initial TrainStates: `trainer.init` vmapped,
+    named init so that `initial_state` and `run_program` share one compile-cache entry."""
+    import jax
+
+    def init(seed, h):
+        return trainer.init(jax.random.key(seed), h)
+
+    return jax.vmap(init)
 
 
 def layout(n_runs: int, n_devices: int, group_size: int | None = None) -> tuple[int, int, int]:
@@ -215,10 +228,7 @@ def run_program(p: Plan, env_name: str, key: tuple, name: str, chunks: int = 20,
     if len(devs) > 1 or n_pad or groups > 1:
         progress.message(f"{tag}: {r} runs on {len(devs)} device(s)" + (f" in {groups} groups of {size}" if groups > 1 else "")
                          + (f", padded with {n_pad} copies of the last run (not in the results)" if n_pad else ""))
-    def init(seed, h):  # named: the compile cache's entry is jit_init
-        return trainer.init(jax.random.key(seed), h)
-
-    init_one = jax.vmap(init)
+    init_one = init_runs(trainer)
     out = sharding.runs_sharding(mesh)
     init = jax.jit(init_one, out_shardings=out)
     run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None)), static_argnums=2, donate_argnums=0,

@@ -15,19 +15,18 @@ EVAL_STREAM = 0x65766C  # fold_in data: the evaluation's key, apart from the tra
 
 
 class Episodes(NamedTuple):
-    """Totals of a batch of played episodes, each float32 [episodes]."""
+    """Totals of a batch of played episodes, each float32 [episodes] (or [runs, episodes])."""
 
     returns: jax.Array
     lengths: jax.Array
     terminated: jax.Array  # 1 where the episode ended by termination, 0 where by the step cap
     info: dict  # name -> the sum over the episode's steps of info[name]
-    start: dict  # name -> info[name] at reset
 
 
 class _Playing(NamedTuple):
     t: jax.Array  # int32 [] steps played
     env_state: object
-    alive: jax.Array  # float32 [episodes], 0 once an episode has ended
+    alive: jax.Array  # float32 [runs × episodes], 0 once an episode has ended
     totals: Episodes
     key: jax.Array  # the random actions' key
 
@@ -56,23 +55,33 @@ def random_action(task, key: jax.Array, n: int) -> jax.Array:
 
 
 def play(task, max_steps: int, act: Callable, key: jax.Array, episodes: int, use_random=False,
-         sums: tuple[str, ...] = (), starts: tuple[str, ...] = (), run=True) -> Episodes:
+         sums: tuple[str, ...] = (), run=True, runs: int | None = None) -> Episodes:
     """Play `episodes` episodes of at most `max_steps` steps from the starts split(key, episodes).
 
     task: an unwrapped task (reset/step, no time limit or auto-reset); act: obs [episodes,
-    obs_size] -> actions. use_random (traced bool): uniform random actions instead. sums /
-    starts: names of the task's info to total over each episode / to keep from its reset.
-    run (traced bool): False plays no step (zero totals); the loop's trip count is the same for
-    every member of a vmapped batch where `run` is, so an evaluation that is not due costs a
-    reset only.
+    obs_size] -> actions. use_random (traced bool): uniform random actions instead. sums: names of
+    the task's info to total over each episode. run (traced bool): False plays no step (zero
+    totals); the loop's trip count is the same for every member of a vmapped batch where `run` is,
+    so an evaluation that is not due costs a reset only.
+    runs: play that many policies at once from the same starts (and the same random actions):
+    act maps obs [runs, episodes, obs_size], and the totals are [runs, episodes]. The same as
+    vmapping over runs, as one batch of runs × episodes envs, so it traces in far less time.
     """
+    r = runs or 1
+    if runs is None:
+        spread = per_run = lambda x: x
+        act_all = act
+    else:  # runs × episodes envs, run-major; each run's episodes start alike
+        spread = lambda x: jnp.broadcast_to(x, (r,) + x.shape).reshape((r * episodes,) + x.shape[1:])
+        per_run = lambda x: x.reshape((r, episodes) + x.shape[1:])
+        act_all = lambda obs: jnp.reshape(act(per_run(obs)), (r * episodes,) + _action_shape(task))
 
     def cond(c: _Playing):
         return run & (c.t < max_steps) & jnp.any(c.alive > 0)
 
     def body(c: _Playing):
         key, now = jax.random.split(c.key)
-        action = jnp.where(use_random, random_action(task, now, episodes), act(c.env_state.obs))
+        action = jnp.where(use_random, spread(random_action(task, now, episodes)), act_all(c.env_state.obs))
         s = jax.vmap(task.step)(c.env_state, action)
         live = c.alive > 0  # a finished episode's later steps may be NaN
         add = lambda total, x: total + jnp.where(live, x, 0.0)
@@ -82,8 +91,13 @@ def play(task, max_steps: int, act: Callable, key: jax.Array, episodes: int, use
             info={k: add(v, s.info[k]) for k, v in c.totals.info.items()})
         return _Playing(c.t + 1, s, c.alive * (1 - s.termination), totals, key)
 
-    s = jax.vmap(task.reset)(jax.random.split(key, episodes))
-    zeros = jnp.zeros((episodes,), jnp.float32)
-    totals = Episodes(zeros, zeros, zeros, {k: zeros for k in sums}, {k: s.info[k] for k in starts})
+    s = jax.tree.map(spread, jax.vmap(task.reset)(jax.random.split(key, episodes)))
+    zeros = jnp.zeros((r * episodes,), jnp.float32)
+    totals = Episodes(zeros, zeros, zeros, {k: zeros for k in sums})
     start = _Playing(jnp.zeros((), jnp.int32), s, zeros + 1, totals, jax.random.fold_in(key, 1))
-    return jax.lax.while_loop(cond, body, start).totals
+    return jax.tree.map(per_run, jax.lax.while_loop(cond, body, start).totals)
+
+
+def _action_shape(task) -> tuple[int, ...]:
+    """The shape of one action: () for a discrete task, (action_size,) otherwise."""
+    return () if task.discrete else (task.action_size,)

@@ -110,3 +110,31 @@ def test_the_run_folder_shows_the_evaluation(tmp_path):
     assert (folder / "plot_eval_return.png").stat().st_size > 0
     rows = report.load_run_folder(folder)["rows"]
     np.testing.assert_array_equal(rows["eval_return"], evals.ravel())
+
+
+@pytest.mark.parametrize("env", ["cartpole", "pendulum"])
+@pytest.mark.parametrize("use_random", [False, True])
+def test_playing_runs_at_once_equals_each_run_vmapped(env, use_random):
+    """`play(runs=r)` (one loop over every run, as experiments.evaluate plays a program) gives each
+    run's episodes as vmapping the one-run play over the runs does, from the same starts."""
+    from ppo_jax import evaluation, stack
+
+    trainer = make_trainer(TINY.replace(env=env, max_episode_steps=None))
+    task = trainer.env.env
+    hp = stack([HParams.make(norm_obs=1.0)] * 3)
+    states = jax.vmap(trainer.init)(jax.random.split(jax.random.key(5), 3), hp)  # 3 policies apart
+    act = lambda s, obs, h: evaluation.greedy_action(trainer.policy(s, obs, h), task.discrete,
+                                                     task.action_low, task.action_high)
+    key, cap = jax.random.key(1), 30
+
+    def one(s, h):
+        return evaluation.play(task, cap, lambda obs: act(s, obs, h), key, 4, use_random)
+
+    each = jax.jit(jax.vmap(one))(states, hp)
+    at_once = jax.jit(lambda: evaluation.play(task, cap, lambda obs: jax.vmap(act)(states, obs, hp), key, 4,
+                                              use_random, runs=3))()
+    for name in ("returns", "lengths", "terminated"):
+        np.testing.assert_allclose(getattr(at_once, name), getattr(each, name), rtol=1e-6, err_msg=name)
+    assert at_once.returns.shape == (3, 4)
+    if not use_random:  # the policies differ, so their episodes do
+        assert len({tuple(np.asarray(r)) for r in at_once.returns}) > 1

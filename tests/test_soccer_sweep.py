@@ -2,6 +2,7 @@
 the trained, random and untrained policy in the run folder's result.json and result.md, equal when
 `experiments.evaluate` plays the saved policy again; and the
 runner's saved state, which --resume reads back, carrying the optimizer state."""
+import csv
 import dataclasses
 import json
 
@@ -39,7 +40,13 @@ def test_train_then_play_paired_episodes(tmp_path):
     # the saved policy evaluated again from the folder (as on another machine): the same episodes
     assert evaluate.main([str(out), "--episodes", "2"]) == 0
     again = json.loads((out / "result.json").read_text())
-    assert again["programs"][0]["policies"] == policies and (out / "eval.csv").is_file()
+    assert again["programs"][0]["policies"] == policies
+    # its own episodes (seed 0, 2 episodes) are the trained policy's of result.json: the same program
+    rows = list(csv.DictReader((out / "eval.csv").open()))
+    assert len(rows) == 2 and set(rows[0]) >= {"return", "length", "ball_progress", "scored"}
+    for name in ("ball_progress", "scored", "return", "length"):
+        mean = np.mean([float(r[name]) for r in rows])
+        assert mean == pytest.approx(policies["trained"][name]["mean"], rel=1e-6, abs=1e-9), name
 
     # the same policy from the same starts plays the same episodes: untrained as "trained" too
     p = sweep.plan_of(["soccer", "--preset", "tiny"])

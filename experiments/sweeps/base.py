@@ -42,3 +42,6 @@ class Sweep:
     report: Callable | None = None  # (folder, runs, metrics) -> markdown; the sweep's own tables
     # (folder, plan, programs: list[runner.ProgramResult]) -> markdown: plays the trained policies
     evaluate: Callable | None = None
+    # names of the task's info that `evaluate` totals per episode: `experiments.evaluate` plays
+    # with the same, so that one compiled program serves both, and writes them to eval.csv
+    play_sums: tuple[str, ...] = ()

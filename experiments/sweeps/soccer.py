@@ -27,6 +27,7 @@ CONFIG = {"num_envs": 32, "num_steps": 32, "num_minibatches": 4, "num_epochs": 1
           "outer_params": "none"}
 HPARAMS = {"norm_obs": 1.0, "scale_reward": 1.0, "anneal_lr": 0.0}
 POLICIES = ("trained", "random", "untrained")
+SUMS = ("ball_progress", "scored")  # info totalled per episode
 STEPS = 98_304  # 96 iterations of 32 envs × 32 steps
 
 
@@ -49,7 +50,7 @@ def play_policies(trainer, trained, initial, hp, key, episodes: int) -> dict[str
 
     from experiments.evaluate import play_runs
 
-    play = play_runs(trainer, episodes, sums=("ball_progress", "scored"))
+    play = play_runs(trainer, episodes, SUMS)
     out = {}
     for name, state, use_random in (("trained", trained, False), ("random", trained, True),
                                     ("untrained", initial, False)):
@@ -111,6 +112,7 @@ SWEEP = Sweep(
     swept=(),
     config=CONFIG,
     evaluate=evaluate,
+    play_sums=SUMS,
     presets={
         "quick": Preset(description="soccer_walker2d, 1 seed, 98,304 steps (32 envs × 32 steps × 96), 32 episodes",
                         envs=("soccer_walker2d",), seeds=1, steps=STEPS, hparams=HPARAMS),
