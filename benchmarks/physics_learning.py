@@ -8,7 +8,8 @@ For each task, the `classic` sweep (PPO at CleanRL's settings; the paper preset:
 <out>/<task>-faithful and <out>/<task>-fast (`experiments.sweep ... --save-state`). With
 --max-seconds, each folder gets its share of the budget and stops at a chunk boundary; running the
 command again resumes the partial ones, so a study goes in pieces on any machine. Once both
-folders of a task are complete it writes <out>/physics_learning.json and prints, per task, each
+folders of a task are complete it writes <out>/physics_learning.json (every task compared in
+<out>, by this command or an earlier one) and prints, per task, each
 profile's final return (the last 50 episodes per run) and mean return over training (the area
 under the learning curve), each as mean and 95% interval over seeds, and per measure Welch's test
 of fast − faithful: "no difference found" where the 95% interval of the difference holds 0
@@ -18,7 +19,6 @@ is 0), else "different"; "inconclusive" with fewer than 2 finite seeds a side.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments.files import folder_status, write_atomic
+from experiments.preflight import strict_json
 
 PROFILES = ("faithful", "fast")
 
@@ -91,6 +92,13 @@ def compare(task: str, out: Path) -> dict:
     return row
 
 
+def compared(out: Path, tasks: list[str]) -> list[str]:
+    """`tasks`, then every other task with both profiles' folders complete in `out` (an earlier
+    command's), so that one folder's physics_learning.json holds every comparison made in it."""
+    others = {d.name.rsplit("-", 1)[0] for d in out.glob("*-faithful") if d.is_dir()} - set(tasks)
+    return tasks + sorted(t for t in others if all(folder_status(out / f"{t}-{p}") == "done" for p in PROFILES))
+
+
 def verdict(w) -> str:
     """"no difference found" where the 95% interval of fast − faithful holds 0, else "different";
     where every seed of both sides ended alike (no interval: Welch's variance is 0) the difference
@@ -131,10 +139,11 @@ def main(argv=None) -> int:
             done[(t, p)] = folder_status(args.out / f"{t}-{p}") == "done"
             continue
         done[(t, p)] = run_profile(t, p, args.preset, args.out / f"{t}-{p}", share)
-    rows = [compare(t, args.out) for t in args.tasks if done[(t, "faithful")] and done[(t, "fast")]]
+    rows = [compare(t, args.out) for t in compared(args.out, [t for t in args.tasks if done[(t, "faithful")]
+                                                                 and done[(t, "fast")]])]
     pending = [f"{t}-{p}" for (t, p), ok in done.items() if not ok]
     write_atomic(args.out / "physics_learning.json",
-                 json.dumps({"preset": args.preset, "results": rows, "pending": pending}, indent=1) + "\n")
+                 strict_json({"preset": args.preset, "results": rows, "pending": pending}, indent=1) + "\n")
     for r in rows:
         for measure, label in MEASURES.items():
             m = r[measure]

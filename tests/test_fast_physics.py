@@ -97,6 +97,22 @@ def test_learning_verdict_from_final_returns(tmp_path):
     assert verdict("one") == "inconclusive"
 
 
+def test_learning_benchmark_writes_every_comparison_of_its_folder_as_strict_json(tmp_path, capsys):
+    """A task's comparison made by an earlier command stays in physics_learning.json; every seed
+    alike (no interval) is written as null, not NaN."""
+    _folder(tmp_path / "hopper-faithful", [100.0, 110.0, 120.0])
+    _folder(tmp_path / "hopper-fast", [101.0, 109.0, 121.0])
+    _folder(tmp_path / "ant-faithful", [1000.0] * 3)
+    _folder(tmp_path / "ant-fast", [1000.0] * 3)
+    _folder(tmp_path / "swimmer-faithful", [1.0] * 3)  # one profile only: not compared
+    assert physics_learning.main(["hopper", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "physics_learning.json").read_text()
+    saved = json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
+    assert [r["task"] for r in saved["results"]] == ["hopper", "ant"] and saved["pending"] == []
+    assert saved["results"][1]["final"]["fast_minus_faithful"]["ci95"] == [None, None]
+    assert "ant, final return" in capsys.readouterr().out
+
+
 def test_learning_benchmark_refuses_a_task_without_a_fast_profile(capsys):
     with pytest.raises(SystemExit):
         physics_learning.main(["cartpole", "--out", "unused"])
