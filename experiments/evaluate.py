@@ -188,11 +188,10 @@ def evaluate(folder: Path, config: dict, p: Plan, episodes: int, seed: int, log=
         log(f"{folder} is PARTIAL ({config['partial']['iterations']} of {config['partial']['planned_iterations']} "
             "iterations): these are the policies where it stopped")
     run_of = {(r["env"], r["variant"], r["seed"]): r["run"] for r in config["runs"]}
-    rows, policies = [], {}
+    rows, policies, sums = [], {}, p.sweep.play_sums
     for r in restore_programs(folder, p, log):
         log(f"{r.env}: {len(r.index)} runs × {episodes} episodes of up to "
             f"{r.trainer.env.max_episode_steps} steps, deterministic (compiling)")
-        sums = p.sweep.play_sums
         played = jax.device_get(play_runs(r.trainer, episodes, sums)(r.state, r.hp, jax.random.key(seed)))
         ret, length = played.returns, played.lengths
         for j, i in enumerate(r.index):

@@ -72,9 +72,10 @@ def play(task, max_steps: int, act: Callable, key: jax.Array, episodes: int, use
         spread = per_run = lambda x: x
         act_all = act
     else:  # runs × episodes envs, run-major; each run's episodes start alike
-        spread = lambda x: jnp.broadcast_to(x, (r,) + x.shape).reshape((r * episodes,) + x.shape[1:])
+        flat = lambda x: x.reshape((r * episodes,) + x.shape[2:])  # [r, episodes, ...] -> [r × episodes, ...]
+        spread = lambda x: flat(jnp.broadcast_to(x, (r,) + x.shape))
         per_run = lambda x: x.reshape((r, episodes) + x.shape[1:])
-        act_all = lambda obs: jnp.reshape(act(per_run(obs)), (r * episodes,) + _action_shape(task))
+        act_all = lambda obs: flat(act(per_run(obs)))
 
     def cond(c: _Playing):
         return run & (c.t < max_steps) & jnp.any(c.alive > 0)
@@ -96,8 +97,3 @@ def play(task, max_steps: int, act: Callable, key: jax.Array, episodes: int, use
     totals = Episodes(zeros, zeros, zeros, {k: zeros for k in sums})
     start = _Playing(jnp.zeros((), jnp.int32), s, zeros + 1, totals, jax.random.fold_in(key, 1))
     return jax.tree.map(per_run, jax.lax.while_loop(cond, body, start).totals)
-
-
-def _action_shape(task) -> tuple[int, ...]:
-    """The shape of one action: () for a discrete task, (action_size,) otherwise."""
-    return () if task.discrete else (task.action_size,)
