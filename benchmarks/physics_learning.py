@@ -11,10 +11,13 @@ command again resumes the partial ones, so a study goes in pieces on any machine
 folders of a task are complete it writes <out>/physics_learning.json (every task compared in
 <out>, by this command or an earlier one) and prints, per task, each
 profile's final return (the last 50 episodes per run) and mean return over training (the area
-under the learning curve), each as mean and 95% interval over seeds, and per measure Welch's test
-of fast − faithful: "no difference found" where the 95% interval of the difference holds 0
-(where every seed of both sides ends alike, so that there is no interval: where the difference
-is 0), else "different"; "inconclusive" with fewer than 2 finite seeds a side.
+under the learning curve), each as mean and 95% interval over seeds, and per measure the test of
+fast − faithful. The test is paired by seed: a seed starts both profiles from the same network
+and the same env starts, so its two runs are correlated, and the interval of the per-seed
+differences is the tighter one (Welch's unpaired test is written beside it). "no difference
+found" where the 95% interval of the difference holds 0 (where every seed differs by the same
+amount, so that there is no interval: where that amount is 0), else "different";
+"inconclusive" with fewer than 2 seeds finite on both profiles.
 """
 from __future__ import annotations
 
@@ -53,7 +56,8 @@ def run_profile(task: str, physics: str, preset: str, folder: Path, seconds: flo
 def run_returns(folder: Path) -> dict[str, np.ndarray]:
     """Per run, float [R] (NaN: diverged or none): "final", the mean return of its last 50
     episodes; "training_mean", the mean of its logged returns over all iterations (the area
-    under its learning curve over the steps, which also sees how fast it got there)."""
+    under its learning curve over the steps, which also sees how fast it got there); and
+    "seed", int [R] (the run's index where metrics.csv has no seed column)."""
     from experiments.report import load_run_folder
     from experiments.stats import nanmean
     from experiments.tables import last_episodes_return
@@ -65,7 +69,9 @@ def run_returns(folder: Path) -> dict[str, np.ndarray]:
     final = last_episodes_return(returns, per_run("episodes"))
     training = nanmean(returns, axis=1)
     diverged = np.asarray([rows["diverged"][rows["run"] == r].max() for r in runs], bool)
-    return {"final": np.where(diverged, np.nan, final), "training_mean": np.where(diverged, np.nan, training)}
+    seeds = per_run("seed")[:, 0] if "seed" in rows else runs
+    return {"final": np.where(diverged, np.nan, final), "training_mean": np.where(diverged, np.nan, training),
+            "seed": np.asarray(seeds, int)}
 
 
 MEASURES = {"final": "final return", "training_mean": "mean return over training"}
@@ -73,12 +79,15 @@ MEASURES = {"final": "final return", "training_mean": "mean return over training
 
 def compare(task: str, out: Path) -> dict:
     """The task's row: per profile and measure the runs' values and their interval; per measure
-    Welch's fast − faithful and its verdict."""
-    from experiments.compare import welch
+    fast − faithful paired by seed (its verdict) and Welch's unpaired test."""
+    from experiments.compare import paired, welch
     from experiments.stats import mean_ci
 
     row = {"task": task}
     values = {p: run_returns(out / f"{task}-{p}") for p in PROFILES}
+    both = np.intersect1d(values["fast"]["seed"], values["faithful"]["seed"])
+    by_seed = lambda physics, measure: np.asarray(
+        [values[physics][measure][values[physics]["seed"] == s][0] for s in both], float)
     for measure in MEASURES:
         row[measure] = {}
         for physics in PROFILES:
@@ -86,9 +95,11 @@ def compare(task: str, out: Path) -> dict:
             mean, low, high, n = mean_ci(v)
             row[measure][physics] = {"runs": v.tolist(), "mean": float(mean), "ci95": [float(low), float(high)],
                                      "seeds": int(n)}
+        t = paired(by_seed("fast", measure), by_seed("faithful", measure))
         w = welch(values["fast"][measure], values["faithful"][measure])
-        row[measure]["fast_minus_faithful"] = {"difference": w.difference, "ci95": [w.low, w.high], "p": w.p_value,
-                                               "verdict": verdict(w)}
+        row[measure]["fast_minus_faithful"] = {
+            "difference": t.difference, "ci95": [t.low, t.high], "p": t.p_value, "pairs": t.n, "verdict": verdict(t),
+            "welch": {"difference": w.difference, "ci95": [w.low, w.high], "p": w.p_value}}
     return row
 
 
@@ -99,15 +110,15 @@ def compared(out: Path, tasks: list[str]) -> list[str]:
     return tasks + sorted(t for t in others if all(folder_status(out / f"{t}-{p}") == "done" for p in PROFILES))
 
 
-def verdict(w) -> str:
-    """"no difference found" where the 95% interval of fast − faithful holds 0, else "different";
-    where every seed of both sides ended alike (no interval: Welch's variance is 0) the difference
-    itself decides; with fewer than 2 finite seeds a side, "inconclusive"."""
-    if min(w.n_a, w.n_b) < 2:
+def verdict(t) -> str:
+    """Of a paired test of fast − faithful: "no difference found" where its 95% interval holds 0,
+    else "different"; where every seed differs by the same amount (no interval) that amount
+    decides; with fewer than 2 seeds finite on both profiles, "inconclusive"."""
+    if t.n < 2:
         return "inconclusive"
-    if np.isnan(w.low):
-        return "no difference found" if w.difference == 0 else "different"
-    return "no difference found" if w.low <= 0 <= w.high else "different"
+    if np.isnan(t.low):
+        return "no difference found" if t.difference == 0 else "different"
+    return "no difference found" if t.low <= 0 <= t.high else "different"
 
 
 def main(argv=None) -> int:
@@ -150,8 +161,10 @@ def main(argv=None) -> int:
             d = m["fast_minus_faithful"]
             cells = "  ".join(f"{p} {m[p]['mean']:.1f} [{m[p]['ci95'][0]:.1f}, {m[p]['ci95'][1]:.1f}] "
                               f"({m[p]['seeds']} seeds)" for p in PROFILES)
+            w = d["welch"]["ci95"]
             print(f"{r['task']}, {label}: {cells}; fast − faithful {d['difference']:+.1f} [{d['ci95'][0]:+.1f}, "
-                  f"{d['ci95'][1]:+.1f}]: {d['verdict']}")
+                  f"{d['ci95'][1]:+.1f}] paired by seed ({d['pairs']} seeds; Welch [{w[0]:+.1f}, {w[1]:+.1f}]): "
+                  f"{d['verdict']}")
     if pending:
         print(f"partial: {', '.join(pending)}; run the command again to resume")
     return 0

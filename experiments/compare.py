@@ -32,6 +32,16 @@ class Welch(NamedTuple):
     n_b: int
 
 
+class Paired(NamedTuple):
+    """Student's paired t-test of the mean of a_i − b_i over pairs i (one seed on two settings)."""
+
+    difference: float
+    low: float  # two-sided interval at `level`
+    high: float
+    p_value: float  # two-sided
+    n: int  # pairs with both values finite
+
+
 class Comparison(NamedTuple):
     """One variant against the reference on one measure; p_holm is adjusted within the measure."""
 
@@ -124,6 +134,23 @@ def welch(a, b, level: float = 0.95) -> Welch:
     df = (va + vb) ** 2 / (va**2 / (na - 1) + vb**2 / (nb - 1))
     half = t_quantile(0.5 + level / 2.0, df) * se
     return Welch(diff, diff - half, diff + half, t_two_sided_p(diff / se, df), float(df), na, nb)
+
+
+def paired(a, b, level: float = 0.95) -> Paired:
+    """Paired t-test of mean(a − b); a, b float [n], pair i being a[i] and b[i]; pairs with a
+    non-finite side dropped. NaN interval and p with fewer than 2 pairs or where every pair
+    differs by the same amount (the difference is then exact)."""
+    a, b = np.asarray(a, dtype=float).ravel(), np.asarray(b, dtype=float).ravel()
+    if a.shape != b.shape:
+        raise ValueError(f"paired: {a.size} values against {b.size}; a pair needs one of each")
+    d = (a - b)[np.isfinite(a) & np.isfinite(b)]
+    n = d.size
+    diff = float(d.mean()) if n else math.nan
+    if n < 2 or d.std() == 0.0:
+        return Paired(diff, math.nan, math.nan, math.nan, n)
+    se = float(d.std(ddof=1)) / math.sqrt(n)
+    half = t_quantile(0.5 + level / 2.0, n - 1) * se
+    return Paired(diff, diff - half, diff + half, t_two_sided_p(diff / se, n - 1), n)
 
 
 def bootstrap_difference(a, b, seed: int = 0, resamples: int = 10_000,

@@ -50,6 +50,30 @@ def test_welch_too_few_values_is_nan():
     assert math.isnan(w.p_value) and math.isnan(w.low)
 
 
+def test_paired_hand_numbers_and_scipy():
+    a, b = np.array([3.0, 5.0, 4.0, np.nan]), np.array([1.0, 2.0, 3.0, 9.0])
+    t = compare.paired(a, b)  # pairs 0-2: differences 2, 3, 1; mean 2, sd 1, se 1/√3
+    assert (t.difference, t.n) == (pytest.approx(2.0), 3)
+    stats = pytest.importorskip("scipy.stats")
+    assert t.p_value == pytest.approx(stats.ttest_rel(a[:3], b[:3]).pvalue, rel=1e-10)
+    half = stats.t.ppf(0.975, 2) / math.sqrt(3)
+    assert (t.low, t.high) == pytest.approx((2.0 - half, 2.0 + half))
+    # correlated pairs: the paired interval is narrower than Welch's over the same values
+    rng = np.random.default_rng(0)
+    base = rng.normal(0, 10, 8)
+    x, y = base + rng.normal(0, 1, 8), base + rng.normal(0, 1, 8)
+    assert compare.paired(x, y).high - compare.paired(x, y).low < (compare.welch(x, y).high - compare.welch(x, y).low) / 3
+
+
+def test_paired_edge_cases():
+    same_shift = compare.paired([2.0, 3.0, 4.0], [1.0, 2.0, 3.0])  # every pair differs by 1: no interval
+    assert same_shift.difference == 1.0 and math.isnan(same_shift.low) and math.isnan(same_shift.p_value)
+    one = compare.paired([1.0, np.nan], [0.0, 5.0])
+    assert (one.difference, one.n) == (1.0, 1) and math.isnan(one.high)
+    with pytest.raises(ValueError, match="3 values against 2"):
+        compare.paired([1.0, 2.0, 3.0], [1.0, 2.0])
+
+
 def test_holm_known_p_values():
     assert compare.holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
     out = compare.holm([0.02, np.nan, 0.04])

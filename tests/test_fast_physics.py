@@ -79,18 +79,20 @@ def test_learning_verdict_from_final_returns(tmp_path):
     row = physics_learning.compare("hopper", tmp_path)
     assert row["final"]["faithful"]["runs"] == [100.0, 110.0, 120.0] and row["final"]["faithful"]["mean"] == 110.0
     assert row["training_mean"]["faithful"]["runs"] == [50.0, 55.0, 60.0]  # the two iterations' returns, 0 and final
-    assert row["final"]["fast_minus_faithful"]["difference"] == pytest.approx(1 / 3)
+    d = row["final"]["fast_minus_faithful"]
+    assert d["difference"] == pytest.approx(1 / 3) and d["pairs"] == 3  # seed by seed: +1, −1, +1
     assert verdict("hopper") == "no difference found" and verdict("hopper", "training_mean") == "no difference found"
-    _folder(tmp_path / "ant-faithful", [100.0, 101.0, 102.0])
-    _folder(tmp_path / "ant-fast", [200.0, 201.0, 202.0])
-    row = physics_learning.compare("ant", tmp_path)
-    assert row["final"]["fast_minus_faithful"]["ci95"][0] > 0 and verdict("ant") == "different"
+    # a shift of 2 on seeds 20 apart: Welch cannot see it, the paired test does
+    _folder(tmp_path / "ant-faithful", [100.0, 120.0, 140.0, 160.0])
+    _folder(tmp_path / "ant-fast", [102.5, 121.5, 142.0, 162.0])
+    d = physics_learning.compare("ant", tmp_path)["final"]["fast_minus_faithful"]
+    assert d["ci95"][0] > 0 and d["welch"]["ci95"][0] < 0 < d["welch"]["ci95"][1] and verdict("ant") == "different"
     # every seed at the same return (InvertedPendulum's 1000 on both): no interval, the difference decides
     _folder(tmp_path / "ip-faithful", [1000.0] * 3)
     _folder(tmp_path / "ip-fast", [1000.0] * 3)
     assert verdict("ip") == "no difference found"
-    _folder(tmp_path / "idp-faithful", [1000.0] * 3)
-    _folder(tmp_path / "idp-fast", [990.0] * 3)
+    _folder(tmp_path / "idp-faithful", [1000.0, 900.0, 800.0])
+    _folder(tmp_path / "idp-fast", [990.0, 890.0, 790.0])
     assert verdict("idp") == "different"
     _folder(tmp_path / "one-faithful", [1000.0] * 3, diverged=(1, 2))  # one seed left
     _folder(tmp_path / "one-fast", [1000.0] * 3)
