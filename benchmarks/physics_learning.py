@@ -129,10 +129,12 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("runs/physics_learning"))
     args = ap.parse_args(argv)
     import envs
+    from experiments import plan
 
     for t in args.tasks:
         try:
             envs.check_physics(t, "fast")
+            plan.plan("classic", preset=args.preset, env=t)
         except (KeyError, ValueError) as e:
             ap.error(f"{t!r}: {e}")
     if args.max_seconds is not None and args.max_seconds <= 0:

@@ -115,10 +115,13 @@ def test_learning_benchmark_writes_every_comparison_of_its_folder_as_strict_json
     assert "ant, final return" in capsys.readouterr().out
 
 
-def test_learning_benchmark_refuses_a_task_without_a_fast_profile(capsys):
+@pytest.mark.parametrize("argv, message", [(["cartpole"], "cartpole has no 'fast' physics profile"),
+                                          (["reacher", "--preset", "bogus"], "unknown preset 'bogus' for sweep "
+                                           "'classic'; known presets: quick, paper, tiny")])
+def test_learning_benchmark_refuses_bad_input_before_any_folder(argv, message, tmp_path, capsys):
     with pytest.raises(SystemExit):
-        physics_learning.main(["cartpole", "--out", "unused"])
-    assert "cartpole has no 'fast' physics profile" in capsys.readouterr().err
+        physics_learning.main([*argv, "--out", str(tmp_path / "out")])
+    assert message in capsys.readouterr().err and not (tmp_path / "out").exists()
 
 
 def test_env_throughput_refuses_fast_for_a_task_without_one(capsys):
