@@ -60,11 +60,6 @@ def runs_sharding(m):
     return NamedSharding(m, PartitionSpec(AXIS))
 
 
-def pad_runs(n_runs: int, n_devices: int) -> int:
-    """How many runs to add so that n_runs divides evenly over n_devices."""
-    return -n_runs % n_devices
-
-
 def _is_key(x) -> bool:
     import jax
 
@@ -114,7 +109,7 @@ def concat(trees: list):
 def place(tree, m):
     """Host arrays (every process holding the whole [r, ...]) as global arrays split over mesh
     `m` along the run axis; each process puts only its own devices' runs. r must divide by the
-    mesh's size (see pad_runs)."""
+    mesh's size (runner.layout pads it)."""
     import jax
 
     sharding = runs_sharding(m)

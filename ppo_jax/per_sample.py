@@ -11,8 +11,6 @@ import jax.numpy as jnp
 from ppo_jax import heavy_tails, losses
 from ppo_jax.types import Batch
 
-TAIL_STATS = ("kurtosis", "alpha", "gaussian")
-
 
 def grads(loss_fn, params, batch: Batch, hp, beta, axis_name: str | None = None):
     """∇θ of each sample's loss; params-shaped leaves with a leading [N].

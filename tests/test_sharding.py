@@ -129,7 +129,7 @@ def test_a_small_memory_limit_runs_in_groups_with_one_groups_metrics(folders):
 def test_layout_and_padding_rules():
     from experiments.runner import layout
 
-    assert sharding.pad_runs(6, 4) == 2 and sharding.pad_runs(8, 4) == 0 and sharding.pad_runs(3, 1) == 0
+    assert layout(8, 4) == (1, 8, 0) and layout(3, 1) == (1, 3, 0)  # no padding where the runs divide
     assert layout(6, 4) == (1, 8, 2) and layout(6, 1, 4) == (2, 4, 2) and layout(10, 4, 4) == (3, 4, 2)
     np.testing.assert_array_equal(sharding.pad(np.arange(3), 2), [0, 1, 2, 2, 2])
 

@@ -26,7 +26,6 @@ from experiments.tables import md_table
 CONFIG = {"num_envs": 32, "num_steps": 32, "num_minibatches": 4, "num_epochs": 10, "hidden_sizes": (64, 64),
           "outer_params": "none"}
 HPARAMS = {"norm_obs": 1.0, "scale_reward": 1.0, "anneal_lr": 0.0}
-POLICIES = ("trained", "random", "untrained")
 SUMS = ("ball_progress", "scored")  # info totalled per episode
 STEPS = 98_304  # 96 iterations of 32 envs × 32 steps
 
