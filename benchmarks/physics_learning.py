@@ -13,8 +13,8 @@ folders of a task are complete it writes <out>/physics_learning.json (every task
 profile's final return (the last 50 episodes per run) and mean return over training (the area
 under the learning curve), each as mean and 95% interval over seeds, and per measure the test of
 fast − faithful. The test is paired by seed: a seed starts both profiles from the same network
-and the same env starts, so its two runs are correlated, and the interval of the per-seed
-differences is the tighter one (Welch's unpaired test is written beside it). "no difference
+and the same env starts, so its two runs may correlate, and where they do the interval of the
+per-seed differences is the tighter one (Welch's unpaired test is written beside it). "no difference
 found" where the 95% interval of the difference holds 0 (where every seed differs by the same
 amount, so that there is no interval: where that amount is 0), else "different";
 "inconclusive" with fewer than 2 seeds finite on both profiles.
