@@ -62,7 +62,8 @@ def test_paired_hand_numbers_and_scipy():
     rng = np.random.default_rng(0)
     base = rng.normal(0, 10, 8)
     x, y = base + rng.normal(0, 1, 8), base + rng.normal(0, 1, 8)
-    assert compare.paired(x, y).high - compare.paired(x, y).low < (compare.welch(x, y).high - compare.welch(x, y).low) / 3
+    t, w = compare.paired(x, y), compare.welch(x, y)
+    assert t.high - t.low < (w.high - w.low) / 3
 
 
 def test_paired_edge_cases():
