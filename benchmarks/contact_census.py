@@ -81,7 +81,7 @@ def trained_states(folder: Path, task: str, n_envs: int, steps: int, seed: int):
     for env_name, trainer, state, hp, index in evaluate.restore_programs(folder, p, log=lambda *_: None):
         if envs.canonical(env_name) != task:
             continue
-        greedy, env = evaluate.greedy(trainer), trainer.env.env
+        greedy, env = trainer.greedy, trainer.env.env
 
         @jax.jit
         def rollout(key, params):

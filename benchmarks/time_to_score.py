@@ -7,7 +7,8 @@ Brax PPO runs first, with its deterministic evaluation (`deterministic_eval=True
 1000 steps) `--evals` times; its final eval return is the score. Then ppo_jax at
 `throughput.BRAX_CONFIGS[env]` with the same protocol in the program (`Config.eval_every`, 128
 envs, 1000 steps), for each of `--variants` (VARIANTS: `brax_config` as it is, `brax_like` with
-Brax's SiLU and constant reward scale 10) each count of `--seeds` vmapped in one program, trained
+Brax's SiLU and constant reward scale 10, `brax_like_tanh` that and Brax's tanh-squashed Gaussian
+of state-dependent std) each count of `--seeds` vmapped in one program, trained
 in chunks of eval_every iterations so that every evaluation has a host-side time. For each:
   time_to_score_s         from the run's start (compile included) to the first evaluation at
                           or above the score; for vmapped seeds, per seed, the mean over seeds
@@ -40,9 +41,11 @@ from ppo_jax import Config, HParams, evaluation, make_trainer, stack
 MILESTONES = (5_000_000, 10_000_000, 20_000_000)
 EVAL = dict(eval_envs=128, eval_steps=1000)  # Brax's protocol
 TINY_STEPS = 2_000
-VARIANTS = {  # HParams over BRAX_CONFIGS[env]'s (docs/brax_ppo.md says what each changes)
-    "brax_config": {},
-    "brax_like": dict(silu=1.0, reward_scale=10.0, scale_reward=0.0),
+_BRAX_LIKE = dict(silu=1.0, reward_scale=10.0, scale_reward=0.0)
+VARIANTS = {  # (Config, HParams) over BRAX_CONFIGS[env]'s (docs/brax_ppo.md says what each changes)
+    "brax_config": ({}, {}),
+    "brax_like": ({}, _BRAX_LIKE),
+    "brax_like_tanh": ({"action_dist": "tanh_gaussian"}, _BRAX_LIKE),
 }
 TINY_PPO = dict(num_envs=16, num_steps=10, num_minibatches=4, num_epochs=2, hidden_sizes=(32, 32),
                 critic_hidden_sizes=(32, 32), eval_envs=8, eval_steps=50)
@@ -85,13 +88,14 @@ def brax_row(env: str, steps: int, evals: int, tiny: bool) -> dict:
 
 def ppo_config(env: str, steps: int, evals: int, tiny: bool, variant: str = "brax_config") -> tuple[Config, HParams]:
     """Brax's config with its evaluation every ~steps/(evals − 1) env steps, the run rounded up to
-    whole chunks of eval_every iterations; the HParams of VARIANTS[variant]."""
+    whole chunks of eval_every iterations; with VARIANTS[variant]'s changes."""
     cfg_kw, hp_kw = BRAX_CONFIGS.get(env, BRAX_CONFIGS["brax_ant"])
-    cfg = Config(env=env, **{**cfg_kw, **EVAL, **(TINY_PPO if tiny else {})})
+    cfg_changes, hp_changes = VARIANTS[variant]
+    cfg = Config(env=env, **{**cfg_kw, **EVAL, **(TINY_PPO if tiny else {}), **cfg_changes})
     every = max(1, round(steps / max(evals - 1, 1) / cfg.batch_size))
     chunks = -(-steps // (every * cfg.batch_size))
     return cfg.replace(eval_every=every, total_env_steps=chunks * every * cfg.batch_size).validate(), \
-        HParams.make(**{**hp_kw, **VARIANTS[variant]})
+        HParams.make(**{**hp_kw, **hp_changes})
 
 
 def ppo_row(cfg: Config, hp: HParams, seeds: int, score: float, variant: str = "brax_config") -> dict:
@@ -122,7 +126,7 @@ def ppo_row(cfg: Config, hp: HParams, seeds: int, score: float, variant: str = "
     steady = lambda s: None if s is None else s - compile_s
     reached = [s for s in per_seed if s is not None]
     all_s = max(reached) if len(reached) == seeds else None
-    return {"variant": variant, "hparams": hp.to_json(), "seeds": seeds, "setup_s": setup_s, "compile_s": compile_s, "wall_s": wall_s,
+    return {"variant": variant, "action_dist": cfg.action_dist, "hparams": hp.to_json(), "seeds": seeds, "setup_s": setup_s, "compile_s": compile_s, "wall_s": wall_s,
             "steady_env_steps_per_s": seeds * (steps[-1] - steps[0]) / max(times[-1] - times[0], 1e-9)
             if len(steps) > 1 else None,
             "eval_s": eval_s, "evaluations": len(steps),
@@ -140,9 +144,7 @@ def eval_seconds(trainer, state, hps, cfg: Config) -> float:
     env = trainer.env
 
     def one(s, hp, key):
-        act = lambda obs: evaluation.greedy_action(trainer.policy(s, obs, hp), env.discrete, env.action_low,
-                                                   env.action_high)
-        return evaluation.play(env.env, limit, act, key, cfg.eval_envs).returns
+        return evaluation.play(env.env, limit, lambda obs: trainer.greedy(s, obs, hp), key, cfg.eval_envs).returns
 
     play = jax.jit(jax.vmap(one, in_axes=(0, 0, None)))
     jax.block_until_ready(play(state, hps, jax.random.key(0)))
@@ -208,7 +210,8 @@ def main(argv=None) -> int:
     bad = [v for v in variants if v not in VARIANTS]
     if bad:
         p.error(f"--variants {a.variants}: {', '.join(bad)} not one of {', '.join(VARIANTS)}")
-    cfg, hp = ppo_config(a.env, a.steps, a.evals, a.tiny)  # refused here, before anything compiles
+    configs = {v: ppo_config(a.env, a.steps, a.evals, a.tiny, v) for v in variants}  # refused here, before any compile
+    cfg, hp = ppo_config(a.env, a.steps, a.evals, a.tiny)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     result = {"env": a.env, "device_kind": jax.devices()[0].device_kind, "versions": library_versions(),
@@ -228,8 +231,7 @@ def main(argv=None) -> int:
     print(f"BRAX_PPO score {score:.1f}, reached at {_s(result['brax_ppo']['time_to_score_s'])} s", flush=True)
     result["ppo_jax"] = []
     for variant, n in [(v, n) for v in variants for n in seeds]:
-        result["ppo_jax"].append(ppo_row(cfg, ppo_config(a.env, a.steps, a.evals, a.tiny, variant)[1], n, score,
-                                         variant))
+        result["ppo_jax"].append(ppo_row(*configs[variant], n, score, variant))
         r = result["ppo_jax"][-1]
         print(f"PPO_JAX {variant} × {n}: final eval return {r['final_eval_return']['mean']:.1f}, time to score "
               f"{_s(r['time_to_score_s']['all_seeds'])} s (compile {r['compile_s']:.1f} s, one evaluation "

@@ -56,13 +56,6 @@ def load_folder(folder: Path) -> tuple[dict, Plan]:
     return config, sweep.plan_of(config["argv"])
 
 
-def greedy(trainer):
-    """act(state, obs, hp) -> the policy's most likely action (`evaluation.greedy_action`)."""
-    task = trainer.env.env
-    return lambda state, obs, hp: evaluation.greedy_action(
-        trainer.policy(state, obs, hp), task.discrete, task.action_low, task.action_high)
-
-
 def renderable(env_name: str) -> bool:
     """Whether experiments.render can draw the task (our MJX tasks; not pure-JAX or Brax's)."""
     import envs
@@ -91,7 +84,7 @@ def play_runs(trainer, episodes: int, sums: tuple[str, ...] = ()):
     import jax.numpy as jnp
 
     task, limit = trainer.env.env, trainer.env.max_episode_steps
-    act = jax.vmap(greedy(trainer))
+    act = jax.vmap(trainer.greedy)
 
     @jax.jit
     def played(state, hp, key, use_random):
@@ -212,7 +205,7 @@ def render(policies: dict, run: int, env_name: str, steps: int, path: str, seed:
 
     policy = policies[run]
     one_state, one_hp = jax.tree.map(lambda x: x[policy.member], (policy.state, policy.hp))
-    act = greedy(policy.trainer)
+    act = policy.trainer.greedy
     render_rollout(env_name, lambda obs, key: act(one_state, obs, one_hp), jax.random.key(seed), steps, path)
 
 

@@ -18,6 +18,7 @@ from flax import struct
 OUTER_SCHEDULES = ("constant", "exponential", "linear", "cosine")
 OUTER_PARAMS = ("all", "actor", "critic", "none")
 KL_ESTIMATORS = ("analytic", "k1", "k3")
+ACTION_DISTS = ("gaussian", "tanh_gaussian")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,6 +49,9 @@ class Config:
     eval_envs: int = 128  # episodes of each evaluation, one per fresh env
     eval_steps: int | None = None  # an evaluation episode's step cap; None: the training's time limit
     sde_every: int = 0  # gSDE: exploration noise weights redrawn every this many rollout steps (0: white noise)
+    # continuous policy: "gaussian" (state-independent std, sample clipped to the control range) or
+    # "tanh_gaussian" (Brax PPO's: state-dependent std, squashed by tanh onto the range; `networks`)
+    action_dist: str = "gaussian"
 
     @property
     def batch_size(self) -> int:
@@ -111,8 +115,11 @@ class Config:
                              f"(the minibatch size)")
         if self.robust_grads and self.gmom_iterations < 1:
             raise ValueError(f"Config.gmom_iterations must be >= 1, got {self.gmom_iterations!r}")
+        if self.action_dist == "tanh_gaussian" and self.sde_every:
+            raise ValueError(f"Config.action_dist='tanh_gaussian' cannot be combined with gSDE "
+                             f"(sde_every={self.sde_every}); allowed: sde_every=0, or action_dist='gaussian'")
         for name, allowed in (("outer_schedule", OUTER_SCHEDULES), ("outer_params", OUTER_PARAMS),
-                              ("kl_estimator", KL_ESTIMATORS)):
+                              ("kl_estimator", KL_ESTIMATORS), ("action_dist", ACTION_DISTS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"Config.{name}={getattr(self, name)!r} is not one of {allowed}")
         return self

@@ -11,6 +11,8 @@ from typing import Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 
+from ppo_jax import networks
+
 EVAL_STREAM = 0x65766C  # fold_in data: the evaluation's key, apart from the training's splits
 
 
@@ -39,12 +41,13 @@ def eval_key(key: jax.Array) -> jax.Array:
     return jax.random.fold_in(key, EVAL_STREAM)
 
 
-def greedy_action(dist, discrete: bool, low: float, high: float) -> jax.Array:
-    """The distribution's most likely action: the categorical's argmax, or the Gaussian's mean
-    clipped to [low, high]. dist: logits [..., n] or (mean, log_std) [..., d] each."""
+def greedy_action(dist, discrete: bool, low: float, high: float, squash: bool = False) -> jax.Array:
+    """The policy's deterministic action: the categorical's argmax, or the Gaussian's mean as the
+    env takes it (clipped to [low, high]; with `squash`, its tanh mapped onto the range).
+    dist: logits [..., n] or (mean, log_std) [..., d] each."""
     if discrete:
         return jnp.argmax(dist, axis=-1)
-    return jnp.clip(dist[0], low, high)
+    return networks.physics_action(dist[0], low, high, squash)
 
 
 def random_action(task, key: jax.Array, n: int) -> jax.Array:

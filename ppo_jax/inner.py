@@ -72,7 +72,7 @@ def make_loss_fn(nets, kl_estimator: str, axis_name: str | None = None):
     def loss_fn(params, batch: Batch, hp, beta):
         dist = nets.policy(params, batch.obs, hp)
         value = nets.value(params, batch.obs, hp)
-        return losses.ppo_loss(dist, value, batch, hp, beta, nets.discrete, kl_estimator, axis_name)
+        return losses.ppo_loss(dist, value, batch, hp, beta, nets.discrete, kl_estimator, axis_name, nets.squash)
     return loss_fn
 
 

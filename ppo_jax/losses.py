@@ -54,21 +54,28 @@ def mean_kl(estimator: str, old_dist, new_dist, log_ratio, discrete: bool):
 
 
 def ppo_loss(new_dist, value, batch, hp, beta, discrete: bool, kl_estimator: str,
-             axis_name: str | None = None):
+             axis_name: str | None = None, squash: bool = False):
     """Total loss and its parts for one minibatch.
 
     L = surrogate + vf_coef·value_loss − ent_coef·entropy + β·KL(π_old‖π); `batch` a Batch
     of N samples, `beta` the current KL-penalty coefficient (0: no penalty). With
     `axis_name`, `batch` is this device's equal share of the minibatch: the advantages are
     normalized over the whole minibatch, and the loss and metrics are this share's means
-    (their `pmean` is the minibatch's).
+    (their `pmean` is the minibatch's). With `squash` (a tanh-squashed Gaussian policy) the
+    entropy is the one-sample estimate at the rollout's own standard-normal noise, recovered from
+    the stored sample and the behaviour policy.
     """
     log_ratio = networks.log_prob(new_dist, batch.action, discrete) - batch.log_prob
     ratio = jnp.exp(log_ratio)
     advantage = jnp.clip(normalize(batch.advantage, hp.norm_adv, axis_name), -hp.adv_clip, hp.adv_clip)
     pg = surrogate(ratio, advantage, hp.clip_eps, hp.clip_surrogate)
     vl = value_loss(value, batch.value, batch.target, hp.clip_eps, hp.clip_value)
-    ent = jnp.mean(networks.entropy(new_dist, discrete))
+    if squash:
+        old_mean, old_log_std = batch.dist
+        noise = jax.lax.stop_gradient((batch.action - old_mean) / jnp.exp(old_log_std))
+        ent = jnp.mean(networks.squashed_entropy(new_dist, noise))
+    else:
+        ent = jnp.mean(networks.entropy(new_dist, discrete))
     kl = mean_kl(kl_estimator, batch.dist, new_dist, log_ratio, discrete)
     total = pg + hp.vf_coef * vl - hp.ent_coef * ent + beta * kl
     metrics = {"policy_loss": pg, "value_loss": vl, "entropy": ent, "kl": kl,

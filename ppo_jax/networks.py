@@ -12,6 +12,13 @@ CoRL 2021) the exploration noise is ε(s) = z(s)·W: z(s) the actor's last hidde
 (`ppo_jax.rollout`). Given s, ε(s) is Gaussian with variance Σ_l z_l(s)²σ_ld², so the
 policy's dist is (mean, log-std(s)) and log_prob, entropy and kl hold unchanged; the learned
 "log_std" is log σ [L, d].
+
+With `squash=True` (Brax PPO's distribution) the policy is a tanh-squashed Gaussian: the actor's
+head gives the mean and, for each action dimension, a std softplus(·) + MIN_STD that depends on
+the state. The stored action is the Gaussian's sample u; the env gets tanh(u) mapped onto its
+control range (`physics_action`). The ratio and the KL of two squashed policies are those of
+their Gaussians (tanh's Jacobian cancels), so log_prob and kl hold unchanged; only the entropy
+needs the Jacobian (`squashed_entropy`).
 """
 from __future__ import annotations
 
@@ -70,25 +77,31 @@ class Networks:
 
     dist: logits [..., n] (discrete) or (mean, log_std) [..., d] each, log-std a learned
     state-independent vector starting at hp.log_std_init; with `sde`, log-std(s) of gSDE's
-    noise (the module docstring) and `explore` gives the noise itself.
+    noise (the module docstring) and `explore` gives the noise itself; with `squash`, the
+    pre-tanh Gaussian's, log-std(s) from the head (hp.log_std_init does not apply).
     """
 
     def __init__(self, hidden_sizes, action_size: int, discrete: bool, shared: bool,
-                 critic_hidden_sizes=None, sde: bool = False):
-        if sde and discrete:
-            raise ValueError("gSDE (Config.sde_every > 0) needs a continuous action space; "
-                             "this task's actions are discrete")
+                 critic_hidden_sizes=None, sde: bool = False, squash: bool = False):
+        if (sde or squash) and discrete:
+            raise ValueError(f"{'gSDE (Config.sde_every > 0)' if sde else 'Config.action_dist=tanh_gaussian'} "
+                             "needs a continuous action space; this task's actions are discrete")
+        if sde and squash:
+            raise ValueError("gSDE (Config.sde_every > 0) explores with a Gaussian; "
+                             "Config.action_dist=tanh_gaussian cannot be combined with it")
         self.discrete, self.shared, self.action_size, self.sde = discrete, shared, action_size, sde
+        self.squash = squash
+        head = 2 * action_size if squash else action_size
         self.sde_features = int(hidden_sizes[-1]) if hidden_sizes else 0  # L, gSDE's feature count
         self._nets = {}
         for ortho in (True, False):
             if shared:
                 torso = MLP(hidden_sizes, 0, 1.0, ortho)
-                actor = MLP((), action_size, 0.01, ortho)
+                actor = MLP((), head, 0.01, ortho)
                 critic = MLP((), 1, 1.0, ortho)
             else:
                 torso = None
-                actor = MLP(hidden_sizes, action_size, 0.01, ortho)
+                actor = MLP(hidden_sizes, head, 0.01, ortho)
                 critic = MLP(critic_hidden_sizes or hidden_sizes, 1, 1.0, ortho)
             self._nets[ortho] = (torso, actor, critic)
 
@@ -102,7 +115,7 @@ class Networks:
                 params["shared"] = torso.init(k_torso, obs, hp.tanh, hp.silu)
                 feats = torso.apply(params["shared"], obs, hp.tanh, hp.silu)
             params["actor"] = actor.init(k_actor, feats, hp.tanh, hp.silu)
-            if not self.discrete:
+            if not (self.discrete or self.squash):
                 shape = (self.sde_features, self.action_size) if self.sde else (self.action_size,)
                 params["actor"]["log_std"] = jnp.zeros(shape, jnp.float32) + hp.log_std_init
             params["critic"] = critic.init(k_critic, feats, hp.tanh, hp.silu)
@@ -133,6 +146,9 @@ class Networks:
         out = self._head("actor", params, self._features(params, obs, hp), hp)
         if self.discrete:
             return out
+        if self.squash:
+            mean, raw_std = jnp.split(out, 2, axis=-1)
+            return mean, jnp.log(jax.nn.softplus(raw_std) + MIN_STD)
         return out, jnp.broadcast_to(params["actor"]["log_std"], out.shape)
 
     def explore(self, params, obs, hp, weights):
@@ -149,6 +165,7 @@ class Networks:
 
 # Distributions. `dist` is the policy's output: logits, or a (mean, log_std) pair.
 
+MIN_STD = 1e-3  # the squashed policy's least std, Brax PPO's
 SDE_EPS = 1e-6  # added to gSDE's variance, so that log-std(s) is finite where z(s) = 0
 
 
@@ -204,6 +221,27 @@ def entropy(dist, discrete: bool):
         return -jnp.sum(jnp.exp(logp) * logp, axis=-1)
     _, log_std = dist
     return jnp.sum(log_std + 0.5 * (1.0 + jnp.log(2 * jnp.pi)), axis=-1)
+
+
+def tanh_log_det(u):
+    """log |d tanh(u)/du| = log(1 − tanh²u), elementwise, written stably: 2(log 2 − u − softplus(−2u))."""
+    return 2.0 * (jnp.log(2.0) - u - jax.nn.softplus(-2.0 * u))
+
+
+def squashed_entropy(dist, noise):
+    """A one-sample estimate of the tanh-squashed Gaussian's entropy, [...]: the Gaussian's plus
+    Σ_d log |d tanh/du| at the reparameterized sample u = mean + std·noise (noise [..., d]
+    standard normal), so that its gradient reaches the mean and the std."""
+    mean, log_std = dist
+    return entropy(dist, False) + jnp.sum(tanh_log_det(mean + jnp.exp(log_std) * noise), axis=-1)
+
+
+def physics_action(action, low, high, squash: bool):
+    """The env's action for a continuous policy sample [..., d]: tanh(action) mapped onto
+    [low, high] where `squash`, else the sample clipped to [low, high]."""
+    if squash:
+        return low + (jnp.tanh(action) + 1.0) * (0.5 * (high - low))
+    return jnp.clip(action, low, high)
 
 
 def kl(old, new, discrete: bool):

@@ -9,13 +9,14 @@ from ppo_jax.types import Transition
 
 
 def rollout(env, policy_fn, env_state, returns, key, num_steps: int, gamma, axis_name: str | None = None,
-            sde_every: int = 0, sde_shape: tuple[int, int] | None = None):
+            sde_every: int = 0, sde_shape: tuple[int, int] | None = None, squash: bool = False):
     """Run the policy for `num_steps` steps of every env.
 
     policy_fn: raw obs [B, obs_size] -> distribution parameters. returns: float32 [B], each
     env's running discounted return (for reward scaling), reset at episode ends.
-    Returns ((env_state, returns), Transition [T, B]). The policy's unclipped sample is
-    stored; the physics gets it clipped to the action range. `env` is an `EpisodeWrapper`:
+    Returns ((env_state, returns), Transition [T, B]). The policy's sample is stored; the
+    physics gets it clipped to the action range, or with `squash` its tanh mapped onto the range
+    (`networks.physics_action`). `env` is an `EpisodeWrapper`:
     each env's next episode start is redrawn once here (`refresh`), not at every step.
     With `axis_name`, the envs are this device's share along that mesh axis and the actions
     are the share of those one device draws for all envs (`networks.sample`).
@@ -41,7 +42,8 @@ def rollout(env, policy_fn, env_state, returns, key, num_steps: int, gamma, axis
         i, step_key = xs
         dist, action, weights = act(env_state.obs, weights, i, step_key)
         log_prob = networks.log_prob(dist, action, env.discrete)
-        physics_action = action if env.discrete else jnp.clip(action, env.action_low, env.action_high)
+        physics_action = action if env.discrete else networks.physics_action(
+            action, env.action_low, env.action_high, squash)
         nxt = step_env(env_state, physics_action)
         returns = returns * gamma + nxt.reward
         info = nxt.info

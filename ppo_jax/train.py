@@ -38,7 +38,8 @@ class Trainer(NamedTuple):
     """Pure functions of one Config. `run(state, hp, n)` does n iterations; `train` all of them.
 
     `policy(state, obs, hp)` is the trained policy's distribution for raw observations, with
-    the state's normalizer statistics (what evaluation uses).
+    the state's normalizer statistics; `greedy(state, obs, hp)` its deterministic action as the
+    env takes it (what evaluation plays).
     """
 
     config: Config
@@ -49,6 +50,7 @@ class Trainer(NamedTuple):
     run: Callable[..., tuple[TrainState, dict]]
     train: Callable[[jax.Array, HParams], tuple[TrainState, dict]]
     policy: Callable
+    greedy: Callable
 
 
 def adapt_beta(beta, kl, target):
@@ -92,7 +94,8 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
     config.validate()
     env = envs.make(config.env, config.max_episode_steps, **envs.physics_options(config.physics))
     nets = Networks(config.hidden_sizes, env.action_size, env.discrete, config.shared_network,
-                    config.critic_hidden_sizes, sde=config.sde_every > 0)
+                    config.critic_hidden_sizes, sde=config.sde_every > 0,
+                    squash=config.action_dist == "tanh_gaussian")
     loss_fn = inner.make_loss_fn(nets, config.kl_estimator, axis_name)
     log_ratio_fn = inner.make_log_ratio_fn(nets)
     n_iter = config.num_iterations
@@ -121,12 +124,15 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
     def policy(state, obs, hp):
         return nets.policy(state.params, normalize.normalize(state.obs_stats, obs, hp.norm_obs), hp)
 
+    def greedy(state, obs, hp):
+        return evaluation.greedy_action(policy(state, obs, hp), env.discrete, env.action_low, env.action_high,
+                                        nets.squash)
+
     eval_steps = config.eval_steps or env.max_episode_steps
 
     def evaluate(state, key, hp, due):
-        act = lambda obs: evaluation.greedy_action(policy(state, obs, hp), env.discrete, env.action_low,
-                                                   env.action_high)
-        played = evaluation.play(env.env, eval_steps, act, key, config.eval_envs, run=due)
+        played = evaluation.play(env.env, eval_steps, lambda obs: greedy(state, obs, hp), key, config.eval_envs,
+                                 run=due)
         return {"eval_return": jnp.where(due, played.returns.mean(), jnp.nan),
                 "eval_length": jnp.where(due, played.lengths.mean(), jnp.nan)}
 
@@ -150,7 +156,7 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
             act = lambda obs: nets.policy(params, norm(obs), hp)
         (env_state, returns), traj = rollout(
             env, act, state.env_state, state.returns, k_roll, config.num_steps, hp.gamma, axis_name,
-            config.sde_every, (nets.sde_features, env.action_size))
+            config.sde_every, (nets.sde_features, env.action_size), nets.squash)
         obs, final_obs = norm(traj.obs), norm(traj.final_obs)
         obs_stats = normalize.update(state.obs_stats, traj.obs.reshape(-1, env.observation_size), axis_name)
         return_stats = normalize.update(state.return_stats, traj.disc_return.reshape(-1), axis_name)
@@ -217,7 +223,7 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
     def train(key, hp):
         return run(init(key, hp), hp, n_iter)
 
-    return Trainer(config, env, nets, init, step, run, train, policy)
+    return Trainer(config, env, nets, init, step, run, train, policy, greedy)
 
 
 def make_train(config: Config):

@@ -182,3 +182,20 @@ def test_committed_results_are_indexed():
     folders = {p.parent for p in root.glob("*/*/run.json")}
     assert folders and folders == {p for p in root.glob("*/*") if p.is_dir()}
     assert (root / "README.md").read_text() == index.render(index.rows(root))
+
+
+def test_time_to_score_helpers_and_variants():
+    tts = importlib.import_module("benchmarks.time_to_score")
+    steps, times, returns = [0, 10, 20, 30], [1.0, 2.0, 3.0, 4.0], [5.0, 50.0, 120.0, 90.0]
+    assert tts.first_reach(steps, times, returns, 100.0) == {"step": 20, "s": 3.0}
+    assert tts.first_reach(steps, times, returns, 121.0) == {"step": None, "s": None}
+    # the evaluation nearest each milestone; none past 1.05 × the last step
+    assert tts.returns_at(steps, returns, (9, 31, 40)) == {"9": {"step": 10, "return": 50.0},
+                                                             "31": {"step": 30, "return": 90.0}}
+    base_cfg, base_hp = tts.ppo_config("brax_ant", 2_000, 3, True)
+    cfg, hp = tts.ppo_config("brax_ant", 2_000, 3, True, "brax_like_tanh")
+    assert (base_cfg.action_dist, cfg.action_dist) == ("gaussian", "tanh_gaussian")
+    assert cfg.replace(action_dist="gaussian") == base_cfg
+    assert float(hp.silu) == 1.0 and float(hp.reward_scale) == 10.0 and float(base_hp.silu) == 0.0
+    with pytest.raises(SystemExit):
+        tts.main(["--tiny", "--variants", "brax_config,brax_likeness"])

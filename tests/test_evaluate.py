@@ -87,5 +87,5 @@ def test_physics_by_action_reads_each_saved_policy(folder, restored):
     assert name == "pendulum" and [label for label, _ in members] == [f"policy seed {s}" for s in seeds]
     obs = jnp.array([[0.3, -0.9, 1.5], [-1.0, 0.0, -4.0]])
     for i, (_, params) in enumerate(members):
-        np.testing.assert_array_equal(act(params, None, obs), evaluate.greedy(trainer)(_run(state, i), obs, _run(hp, i)))
+        np.testing.assert_array_equal(act(params, None, obs), trainer.greedy(_run(state, i), obs, _run(hp, i)))
     assert not np.array_equal(act(members[0][1], None, obs), act(members[1][1], None, obs))

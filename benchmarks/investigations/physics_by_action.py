@@ -74,7 +74,7 @@ def saved_policies(folder: Path):
 
     _, p = evaluate.load_folder(folder)
     for env_name, trainer, state, hp, index in evaluate.restore_programs(folder, p):
-        greedy = evaluate.greedy(trainer)
+        greedy = trainer.greedy
         members = [(f"policy seed {p.runs[i]['seed']}", jax.tree.map(lambda x: x[j], (state, hp)))
                    for j, i in enumerate(index)]
         yield envs.canonical(env_name), lambda params, k, obs: greedy(params[0], obs, params[1]), members
