@@ -1,0 +1,132 @@
+"""Does Brax's tanh-squashed Gaussian change how ppo_jax learns Brax's Ant, at a CPU's scale?
+
+    python -m benchmarks.investigations.brax_action_dist [--env brax_ant] [--envs 128]
+                                  [--iterations 62] [--seeds 4] [--variants brax_like,brax_like_tanh] [--out DIR]
+
+Each of `time_to_score.VARIANTS` named runs at `throughput.BRAX_CONFIGS[env]` with --envs envs
+instead of 4096 (so each iteration has Brax's 80 steps per env, 32 minibatches and its epochs,
+on a smaller batch), --seeds seeds vmapped in one program, for --iterations iterations, with
+Brax's evaluation (128 fresh envs, deterministic, 1000 steps) in the program at the middle and
+the end. Per variant: the eval returns with 95% t-intervals over seeds, the training-episode
+return of the last iteration and the policy's entropy; between each variant and the first,
+Welch's test of the final eval return. A smaller batch than Brax's: an indication for the GPU
+runs at 20M steps (`benchmarks.time_to_score`), not their result. Writes brax_action_dist.json
+and brax_action_dist.md to --out (default runs/benchmarks).
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+import envs
+from benchmarks.throughput import BRAX_CONFIGS
+from benchmarks.time_to_score import EVAL, VARIANTS
+from experiments.compare import welch
+from experiments.files import library_versions, write_atomic
+from experiments.preflight import strict_json
+from experiments.stats import mean_ci
+from ppo_jax import Config, HParams, make_train, stack
+
+
+def variant_config(env: str, variant: str, num_envs: int, iterations: int) -> tuple[Config, HParams]:
+    """Brax's config for `env` with VARIANTS[variant], num_envs envs, an evaluation at the middle
+    and at the end."""
+    cfg_kw, hp_kw = BRAX_CONFIGS.get(env, BRAX_CONFIGS["brax_ant"])
+    cfg_changes, hp_changes = VARIANTS[variant]
+    cfg = Config(env=env, **{**cfg_kw, **EVAL, **cfg_changes, "num_envs": num_envs,
+                             "total_env_steps": num_envs * cfg_kw["num_steps"] * iterations,
+                             "eval_every": max(1, iterations // 2)})
+    return cfg.validate(), HParams.make(**{**hp_kw, **hp_changes})
+
+
+def _ci(x) -> dict:
+    mean, low, high, n = mean_ci(np.asarray(x, dtype=float))
+    return {"mean": float(mean), "low": float(low), "high": float(high), "n": int(n), "per_seed": list(map(float, x))}
+
+
+def run_variant(cfg: Config, hp: HParams, seeds: int) -> dict:
+    hps = stack([hp] * seeds)
+    keys = jax.vmap(jax.random.key)(np.arange(seeds, dtype=np.uint32))
+    t0 = time.perf_counter()
+    _, m = jax.jit(jax.vmap(make_train(cfg)))(keys, hps)
+    m = jax.device_get(m)
+    wall = time.perf_counter() - t0
+    ev = np.asarray(m["eval_return"], dtype=float)  # [seeds, iterations], NaN where none was due
+    due = np.flatnonzero(np.isfinite(ev[0]))
+    steps = np.asarray(m["env_steps"][0])
+    return {"action_dist": cfg.action_dist, "hparams": hp.to_json(), "wall_s": wall,
+            "evals": [{"env_steps": int(steps[i]), "eval_return": _ci(ev[:, i])} for i in due],
+            "final_training_return": _ci(np.asarray(m["episode_return"], dtype=float)[:, -1]),
+            "final_entropy": _ci(np.asarray(m["entropy"], dtype=float)[:, -1])}
+
+
+def _fmt(c: dict) -> str:
+    return f"{c['mean']:,.1f} [{c['low']:,.1f}, {c['high']:,.1f}]"
+
+
+def markdown(result: dict) -> str:
+    a = result["args"]
+    lines = [f"# Brax's action distribution on {a['env']}, {a['envs']} envs × {a['iterations']} iterations, "
+             f"{a['seeds']} seeds ({result['device_kind']}, {result['date']})", "",
+             "Means with 95% t-intervals over seeds; eval: 128 fresh envs, deterministic, 1000 steps.", "",
+             "| variant | action_dist | " + " | ".join(f"eval at {e['env_steps']:,}" for e in result["rows"][0]["evals"])
+             + " | training return, last iteration | entropy, last iteration | wall s |",
+             "|---|---|" + "---|" * (len(result["rows"][0]["evals"]) + 3)]
+    for r in result["rows"]:
+        lines.append(f"| {r['variant']} | {r['action_dist']} | " + " | ".join(_fmt(e["eval_return"]) for e in r["evals"])
+                     + f" | {_fmt(r['final_training_return'])} | {_fmt(r['final_entropy'])} | {r['wall_s']:.0f} |")
+    lines += ["", "| variant − " + result["rows"][0]["variant"] + ", final eval return | difference [95%] | p (Welch) |",
+              "|---|---|---|"]
+    for c in result["comparisons"]:
+        lines.append(f"| {c['variant']} | {c['difference']:,.1f} [{c['low']:,.1f}, {c['high']:,.1f}] | {c['p_value']:.3g} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--env", default="brax_ant")
+    p.add_argument("--envs", type=int, default=128)
+    p.add_argument("--iterations", type=int, default=62)
+    p.add_argument("--seeds", type=int, default=4)
+    p.add_argument("--variants", default="brax_like,brax_like_tanh", help=f"of {', '.join(VARIANTS)}")
+    p.add_argument("--out", default=os.environ.get("OUT") or "runs/benchmarks")
+    a = p.parse_args(argv)
+    variants = a.variants.split(",")
+    bad = [v for v in variants if v not in VARIANTS]
+    if bad:
+        p.error(f"--variants {a.variants}: {', '.join(bad)} not one of {', '.join(VARIANTS)}")
+    if a.seeds < 2 or a.iterations < 2:
+        p.error(f"--seeds and --iterations must be >= 2 (intervals, two evaluations), got {a.seeds} and {a.iterations}")
+    try:
+        configs = {v: variant_config(a.env, v, a.envs, a.iterations) for v in variants}  # before any compile
+    except ValueError as e:
+        p.error(str(e))
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    result = {"device_kind": jax.devices()[0].device_kind, "date": datetime.date.today().isoformat(),
+              "versions": library_versions(), "args": vars(a), "rows": [], "comparisons": []}
+    for v in variants:
+        row = {"variant": v, **run_variant(*configs[v], a.seeds)}
+        result["rows"].append(row)
+        print(f"[brax_action_dist] {v}: final eval return {_fmt(row['evals'][-1]['eval_return'])} "
+              f"({row['wall_s']:.0f} s)", flush=True)
+        write_atomic(out / "brax_action_dist.json", strict_json(result, indent=1))
+    first = result["rows"][0]["evals"][-1]["eval_return"]["per_seed"]
+    for r in result["rows"][1:]:
+        w = welch(r["evals"][-1]["eval_return"]["per_seed"], first)
+        result["comparisons"].append({"variant": r["variant"], **w._asdict()})
+    write_atomic(out / "brax_action_dist.json", strict_json(result, indent=1))
+    write_atomic(out / "brax_action_dist.md", markdown(result))
+    print(markdown(result))
+    return 0
+
+
+if __name__ == "__main__":
+    envs.configure_xla()  # before JAX starts
+    raise SystemExit(main())
