@@ -211,7 +211,7 @@ def main(argv=None) -> int:
     if bad:
         p.error(f"--variants {a.variants}: {', '.join(bad)} not one of {', '.join(VARIANTS)}")
     configs = {v: ppo_config(a.env, a.steps, a.evals, a.tiny, v) for v in variants}  # refused here, before any compile
-    cfg, hp = ppo_config(a.env, a.steps, a.evals, a.tiny)
+    cfg, hp = configs.get("brax_config") or ppo_config(a.env, a.steps, a.evals, a.tiny)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     result = {"env": a.env, "device_kind": jax.devices()[0].device_kind, "versions": library_versions(),

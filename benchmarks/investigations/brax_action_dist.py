@@ -30,7 +30,7 @@ from benchmarks.time_to_score import EVAL, VARIANTS
 from experiments.compare import welch
 from experiments.files import library_versions, write_atomic
 from experiments.preflight import strict_json
-from experiments.stats import mean_ci
+from experiments.stats import final_stats
 from ppo_jax import Config, HParams, make_train, stack
 
 
@@ -46,8 +46,8 @@ def variant_config(env: str, variant: str, num_envs: int, iterations: int) -> tu
 
 
 def _ci(x) -> dict:
-    mean, low, high, n = mean_ci(np.asarray(x, dtype=float))
-    return {"mean": float(mean), "low": float(low), "high": float(high), "n": int(n), "per_seed": list(map(float, x))}
+    mean, low, high, n = final_stats(x)
+    return {"mean": mean, "low": low, "high": high, "n": n, "per_seed": list(map(float, x))}
 
 
 def run_variant(cfg: Config, hp: HParams, seeds: int) -> dict:
