@@ -4,7 +4,8 @@
                                        [--variants brax_config] [--evals 21] [--tiny] [--out DIR]
 
 Brax PPO runs first, with its deterministic evaluation (`deterministic_eval=True`, 128 envs,
-1000 steps) `--evals` times; its final eval return is the score. Then ppo_jax at
+1000 steps) about `--evals` times, on the same grid of env steps as ppo_jax's evaluations and to
+the same last step; its final eval return is the score. Then ppo_jax at
 `throughput.BRAX_CONFIGS[env]` with the same protocol in the program (`Config.eval_every`, 128
 envs, 1000 steps), for each of `--variants` (VARIANTS: `brax_config` as it is, `brax_like` with
 Brax's SiLU and constant reward scale 10, `brax_like_tanh` that and Brax's tanh-squashed Gaussian
@@ -73,13 +74,26 @@ def returns_at(steps, returns, milestones) -> dict:
     return out
 
 
+def eval_grid(steps: int, evals: int, batch: int) -> tuple[int, int]:
+    """(every, chunks): an evaluation every `every` iterations of `batch` env steps, `chunks`
+    times, so that chunks × every × batch is the first whole grid at or above `steps`."""
+    every = max(1, round(steps / max(evals - 1, 1) / batch))
+    return every, -(-steps // (every * batch))
+
+
 def brax_row(env: str, steps: int, evals: int, tiny: bool) -> dict:
-    """Brax PPO's run with its deterministic evaluation; its score is the last eval return."""
+    """Brax PPO's run with its deterministic evaluation; its score is the last eval return.
+
+    Brax rounds its run up to whole evaluation intervals; it is given the grid of `eval_grid`
+    (num_evals = chunks + 1, the first at step 0) so that it stops where ppo_jax does.
+    """
     name = env.removeprefix("brax_")
     base = brax_ppo.SETTINGS.get(name, brax_ppo.SETTINGS["ant"])
-    settings = {**base, "num_evals": evals, "deterministic_eval": True, "num_eval_envs": 128,
+    settings = {**base, "deterministic_eval": True, "num_eval_envs": 128,
                 "episode_length": 1000, **(TINY_BRAX if tiny else {})}
-    row = brax_ppo.run(name, steps, settings)
+    batch = settings["batch_size"] * settings["unroll_length"] * settings["num_minibatches"]
+    every, chunks = eval_grid(steps, evals, batch)
+    row = brax_ppo.run(name, chunks * every * batch, {**settings, "num_evals": chunks + 1})
     steps_, returns = zip(*row["curve"])
     row["time_to_score_s"] = first_reach(steps_, row["times_s"], returns, row["final_eval_return"])["s"]
     row["returns_at"] = returns_at(steps_, returns, MILESTONES)
@@ -92,8 +106,7 @@ def ppo_config(env: str, steps: int, evals: int, tiny: bool, variant: str = "bra
     cfg_kw, hp_kw = BRAX_CONFIGS.get(env, BRAX_CONFIGS["brax_ant"])
     cfg_changes, hp_changes = VARIANTS[variant]
     cfg = Config(env=env, **{**cfg_kw, **EVAL, **(TINY_PPO if tiny else {}), **cfg_changes})
-    every = max(1, round(steps / max(evals - 1, 1) / cfg.batch_size))
-    chunks = -(-steps // (every * cfg.batch_size))
+    every, chunks = eval_grid(steps, evals, cfg.batch_size)
     return cfg.replace(eval_every=every, total_env_steps=chunks * every * cfg.batch_size).validate(), \
         HParams.make(**{**hp_kw, **hp_changes})
 
@@ -160,7 +173,7 @@ def _markdown(result: dict) -> str:
     b = result["brax_ppo"]
     lines = [f"# Time to Brax PPO's score, {result['env']} on {result['device_kind']} ({result['date']})", "",
              f"Score: Brax PPO's final deterministic eval return, {b['final_eval_return']:.1f} at "
-             f"{b['steps']:,} steps.", "",
+             f"{b['curve'][-1][0]:,} steps.", "",
              "| run | wall s | compile s | time to score s | steady time to score s | eval s | final eval return |",
              "|---|---|---|---|---|---|---|",
              f"| Brax PPO | {b['wall_s']:.1f} | — | {_s(b['time_to_score_s'])} | — | — | {b['final_eval_return']:.1f} |"]

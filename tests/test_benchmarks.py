@@ -192,6 +192,11 @@ def test_time_to_score_helpers_and_variants():
     # the evaluation nearest each milestone; none past 1.05 × the last step
     assert tts.returns_at(steps, returns, (9, 31, 40)) == {"9": {"step": 10, "return": 50.0},
                                                              "31": {"step": 30, "return": 90.0}}
+    # Ant's grid: an evaluation every 3 iterations of 327,680 steps, 21 times; ppo_jax's run and
+    # the steps Brax is given (with num_evals = chunks + 1) both end at 20,643,840
+    assert tts.eval_grid(20_000_000, 21, 327_680) == (3, 21)
+    full, _ = tts.ppo_config("brax_ant", 20_000_000, 21, False)
+    assert (full.eval_every, full.total_env_steps) == (3, 20_643_840)
     base_cfg, base_hp = tts.ppo_config("brax_ant", 2_000, 3, True)
     cfg, hp = tts.ppo_config("brax_ant", 2_000, 3, True, "brax_like_tanh")
     assert (base_cfg.action_dist, cfg.action_dist) == ("gaussian", "tanh_gaussian")
