@@ -9,7 +9,8 @@ the same last step; its final eval return is the score. Then ppo_jax at
 `throughput.BRAX_CONFIGS[env]` with the same protocol in the program (`Config.eval_every`, 128
 envs, 1000 steps), for each of `--variants` (VARIANTS: `brax_config` as it is, `brax_like` with
 Brax's SiLU and constant reward scale 10, `brax_like_tanh` that and Brax's tanh-squashed Gaussian
-of state-dependent std) each count of `--seeds` vmapped in one program, trained
+of state-dependent std, `brax_like_unroll` that and Brax's advantage, `Config.gae_unroll` at
+Brax's unroll length) each count of `--seeds` vmapped in one program, trained
 in chunks of eval_every iterations so that every evaluation has a host-side time. For each:
   time_to_score_s         from the run's start (compile included) to the first evaluation at
                           or above the score; for vmapped seeds, per seed, the mean over seeds
@@ -47,6 +48,8 @@ VARIANTS = {  # (Config, HParams) over BRAX_CONFIGS[env]'s (docs/brax_ppo.md say
     "brax_config": ({}, {}),
     "brax_like": ({}, _BRAX_LIKE),
     "brax_like_tanh": ({"action_dist": "tanh_gaussian"}, _BRAX_LIKE),
+    # and Brax's advantage: GAE in the loss over unrolls of Brax's unroll_length (None: the task's)
+    "brax_like_unroll": ({"action_dist": "tanh_gaussian", "gae_unroll": None}, _BRAX_LIKE),
 }
 TINY_PPO = dict(num_envs=16, num_steps=10, num_minibatches=4, num_epochs=2, hidden_sizes=(32, 32),
                 critic_hidden_sizes=(32, 32), eval_envs=8, eval_steps=50)
@@ -105,6 +108,9 @@ def ppo_config(env: str, steps: int, evals: int, tiny: bool, variant: str = "bra
     whole chunks of eval_every iterations; with VARIANTS[variant]'s changes."""
     cfg_kw, hp_kw = BRAX_CONFIGS.get(env, BRAX_CONFIGS["brax_ant"])
     cfg_changes, hp_changes = VARIANTS[variant]
+    if "gae_unroll" in cfg_changes and cfg_changes["gae_unroll"] is None:
+        brax = brax_ppo.SETTINGS.get(env.removeprefix("brax_"), brax_ppo.SETTINGS["ant"])
+        cfg_changes = {**cfg_changes, "gae_unroll": (TINY_BRAX if tiny else brax)["unroll_length"]}
     cfg = Config(env=env, **{**cfg_kw, **EVAL, **(TINY_PPO if tiny else {}), **cfg_changes})
     every, chunks = eval_grid(steps, evals, cfg.batch_size)
     return cfg.replace(eval_every=every, total_env_steps=chunks * every * cfg.batch_size).validate(), \

@@ -52,6 +52,9 @@ class Config:
     # continuous policy: "gaussian" (state-independent std, sample clipped to the control range) or
     # "tanh_gaussian" (Brax PPO's: state-dependent std, squashed by tanh onto the range; `networks`)
     action_dist: str = "gaussian"
+    # 0: GAE once per iteration over the rollout; U > 0: Brax PPO's, recomputed in the loss with the
+    # critic being trained over unrolls of U steps, which the minibatches take whole (`train`)
+    gae_unroll: int = 0
 
     @property
     def batch_size(self) -> int:
@@ -115,6 +118,20 @@ class Config:
                              f"(the minibatch size)")
         if self.robust_grads and self.gmom_iterations < 1:
             raise ValueError(f"Config.gmom_iterations must be >= 1, got {self.gmom_iterations!r}")
+        if isinstance(self.gae_unroll, bool) or not isinstance(self.gae_unroll, (int, np.integer)) \
+                or self.gae_unroll < 0:
+            raise ValueError(f"Config.gae_unroll must be a whole number >= 0 (0: off), got {self.gae_unroll!r}")
+        if self.gae_unroll:
+            unrolls = self.batch_size // self.gae_unroll
+            if self.num_steps % self.gae_unroll or unrolls % self.num_minibatches:
+                raise ValueError(
+                    f"Config.gae_unroll={self.gae_unroll} must divide num_steps={self.num_steps}, and "
+                    f"num_minibatches={self.num_minibatches} the number of unrolls num_envs × num_steps / "
+                    f"gae_unroll; allowed: a divisor of {self.num_steps} that leaves a multiple of "
+                    f"{self.num_minibatches} unrolls")
+            if self.robust_grads or self.tail_every:
+                raise ValueError("Config.gae_unroll cannot be combined with robust_grads or tail_every (their "
+                                 "per-sample gradients are per transition); allowed: gae_unroll=0")
         if self.action_dist == "tanh_gaussian" and self.sde_every:
             raise ValueError(f"Config.action_dist='tanh_gaussian' cannot be combined with gSDE "
                              f"(sde_every={self.sde_every}); allowed: sde_every=0, or action_dist='gaussian'")

@@ -21,9 +21,9 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from ppo_jax import heavy_tails, losses, networks, per_sample, robust
+from ppo_jax import advantages, heavy_tails, losses, networks, per_sample, robust
 from ppo_jax.networks import POLICY_PARTS, VALUE_PARTS
-from ppo_jax.types import Batch
+from ppo_jax.types import Batch, Unrolls
 
 GROUPS = {"policy": POLICY_PARTS, "value": VALUE_PARTS}
 
@@ -66,14 +66,41 @@ def init_opt_state(params, hp) -> dict:
     return {g: txs[g].init(p) for g, p in split_groups(params).items()}
 
 
-def make_loss_fn(nets, kl_estimator: str, axis_name: str | None = None):
+def make_loss_fn(nets, kl_estimator: str, axis_name: str | None = None, unrolls: bool = False):
     """loss(params, batch, hp, beta) -> (loss, metrics); with `axis_name`, of a device's share
-    of a minibatch (`losses.ppo_loss`)."""
+    of a minibatch (`losses.ppo_loss`).
+
+    unrolls: `batch` is `Unrolls` [N, U, ...], and the loss first recomputes each unroll's GAE
+    with the critic being trained (`unroll_gae`), as Brax PPO's does.
+    """
     def loss_fn(params, batch: Batch, hp, beta):
+        if unrolls:
+            value, batch = unroll_gae(nets.value(params, batch.obs, hp), nets.value(params, batch.boot_obs, hp),
+                                      batch, hp)
+        else:
+            value = nets.value(params, batch.obs, hp)
         dist = nets.policy(params, batch.obs, hp)
-        value = nets.value(params, batch.obs, hp)
         return losses.ppo_loss(dist, value, batch, hp, beta, nets.discrete, kl_estimator, axis_name, nets.squash)
     return loss_fn
+
+
+def unroll_gae(values, boot_values, u: Unrolls, hp) -> tuple[jax.Array, Batch]:
+    """GAE over each unroll from the current critic's values [N, U] and its V(boot_obs) [N];
+    returns (values [N·U], the flat Batch with those advantages and targets, gradient-free).
+
+    The next value of step t is V(obs_{t+1}) inside the unroll and V(boot_obs) after its last
+    step; at a truncation before the last step it is the rollout critic's V(final obs).
+    """
+    inside = jnp.concatenate([values[:, 1:], boot_values[:, None]], axis=1)
+    stored = jnp.concatenate([u.final_value[:, :-1], boot_values[:, None]], axis=1)
+    next_values = jnp.where(u.truncation > 0, stored, inside)
+    adv, target = advantages.gae(u.reward.T, values.T, next_values.T, u.termination.T, u.truncation.T,
+                                 hp.gamma, hp.gae_lambda)
+    flat = lambda x: x.reshape((-1,) + x.shape[2:])
+    batch = Batch(obs=flat(u.obs), action=flat(u.action), log_prob=flat(u.log_prob),
+                  dist=jax.tree.map(flat, u.dist), value=flat(u.value),
+                  advantage=jax.lax.stop_gradient(adv.T.reshape(-1)), target=jax.lax.stop_gradient(target.T.reshape(-1)))
+    return values.reshape(-1), batch
 
 
 def make_log_ratio_fn(nets):

@@ -61,6 +61,11 @@ def check(config: Config, num_devices: int) -> Config:
             f"Config.num_minibatches={config.num_minibatches} does not divide the per-device batch of "
             f"num_steps × num_envs/devices = {config.num_steps} × {config.num_envs // num_devices} = "
             f"{per_device}; allowed: a divisor of {per_device}")
+    if config.gae_unroll and (per_device // config.gae_unroll) % config.num_minibatches:
+        raise ValueError(
+            f"Config.num_minibatches={config.num_minibatches} does not divide the per-device "
+            f"{per_device // config.gae_unroll} unrolls of gae_unroll={config.gae_unroll} steps over "
+            f"{num_devices} devices; allowed: a divisor of {per_device // config.gae_unroll}")
     return config
 
 

@@ -12,6 +12,10 @@ running discounted return, whose statistics absorb the rollout's returns first.
 With `Config.sde_every`, the rollout explores by gSDE (`networks`, `rollout`) instead of
 white Gaussian noise; HParams.log_std_init starts the log-std (of gSDE's noise weights).
 
+With `Config.gae_unroll` = U, the batch is cut into unrolls of U steps that the minibatches
+take whole, and the loss recomputes GAE over each with the critic being trained, bootstrapped
+after its last step (Brax PPO's advantage); the iteration's own GAE then only feeds the logs.
+
 With `Config.eval_every`, every eval_every-th iteration ends with a deterministic evaluation
 of the updated policy (`evaluation.play` on `eval_envs` fresh envs), logged as `eval_return`
 and `eval_length` (NaN on the other iterations); its key is folded from the iteration's, so
@@ -29,7 +33,7 @@ from ppo_jax import advantages, evaluation, heavy_tails, inner, losses, normaliz
 from ppo_jax.config import Config, HParams
 from ppo_jax.networks import POLICY_PARTS, VALUE_PARTS, Networks, log_prob
 from ppo_jax.rollout import rollout
-from ppo_jax.types import Batch, TrainState
+from ppo_jax.types import Batch, TrainState, Unrolls
 
 _OUTER_PARTS = {"all": POLICY_PARTS + VALUE_PARTS, "actor": POLICY_PARTS, "critic": VALUE_PARTS, "none": ()}
 
@@ -83,6 +87,18 @@ def _explained_variance(values, targets, axis_name=None):
     return 1.0 - var(targets - values) / (var(targets) + 1e-8)
 
 
+def cut_unrolls(u: Unrolls, length: int) -> Unrolls:
+    """Time-major [T, B, ...] columns -> [B·T/length, length, ...] unrolls, env-major; boot_obs
+    keeps the observation reached after each unroll's last step, [B·T/length, obs]."""
+    def cut(x):
+        t, b = x.shape[:2]
+        x = x.reshape((t // length, length, b) + x.shape[2:])
+        return jnp.moveaxis(x, 2, 0).reshape((b * (t // length), length) + x.shape[3:])
+
+    cut_u = jax.tree.map(cut, u.replace(boot_obs=None))
+    return cut_u.replace(boot_obs=cut(u.boot_obs)[:, -1])
+
+
 def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
     """Build the pure training functions for `config` (validated here, before any compile).
 
@@ -96,7 +112,7 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
     nets = Networks(config.hidden_sizes, env.action_size, env.discrete, config.shared_network,
                     config.critic_hidden_sizes, sde=config.sde_every > 0,
                     squash=config.action_dist == "tanh_gaussian")
-    loss_fn = inner.make_loss_fn(nets, config.kl_estimator, axis_name)
+    loss_fn = inner.make_loss_fn(nets, config.kl_estimator, axis_name, unrolls=config.gae_unroll > 0)
     log_ratio_fn = inner.make_log_ratio_fn(nets)
     n_iter = config.num_iterations
 
@@ -170,7 +186,13 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
         columns = Batch(obs=obs, action=traj.action, log_prob=traj.log_prob, dist=traj.dist, value=values,
                         advantage=adv, target=targets)
         batch = jax.tree.map(flat, columns)  # this device's envs
-        every_env = jax.tree.map(lambda x: flat(gather(x)), columns)  # what the minibatches are drawn from
+        if config.gae_unroll:  # what the minibatches are drawn from
+            every_env = cut_unrolls(jax.tree.map(gather, Unrolls(
+                obs=obs, action=traj.action, log_prob=traj.log_prob, dist=traj.dist, value=values, reward=rewards,
+                termination=traj.termination, truncation=traj.truncation, final_value=next_values,
+                boot_obs=final_obs)), config.gae_unroll)
+        else:
+            every_env = jax.tree.map(lambda x: flat(gather(x)), columns)
         txs = inner.optimizers(hp, state.iteration / n_iter)
         theta_star, opt_state, inner_metrics = inner.inner_update(
             loss_fn, txs, params, state.opt_state, every_env, k_update, hp, state.beta,

@@ -44,6 +44,29 @@ class Batch:
 
 
 @struct.dataclass
+class Unrolls:
+    """Training data cut into unrolls of U consecutive steps of one env, [N, U, ...] (obs
+    normalized), for the loss that recomputes GAE with the critic being trained
+    (`Config.gae_unroll`).
+
+    value: the rollout critic's V(obs); reward: as the loss sees it (scaled); final_value: the
+    rollout critic's V of the observation reached at each step, bootstrapping truncations before
+    an unroll's last step; boot_obs [N, obs]: the observation reached after the last step.
+    """
+
+    obs: jax.Array
+    action: jax.Array
+    log_prob: jax.Array
+    dist: Any
+    value: jax.Array
+    reward: jax.Array
+    termination: jax.Array
+    truncation: jax.Array
+    final_value: jax.Array
+    boot_obs: jax.Array
+
+
+@struct.dataclass
 class TrainState:
     """Everything that changes during training.
 

@@ -202,6 +202,10 @@ def test_time_to_score_helpers_and_variants():
     assert (base_cfg.action_dist, cfg.action_dist) == ("gaussian", "tanh_gaussian")
     assert cfg.replace(action_dist="gaussian") == base_cfg
     assert float(hp.silu) == 1.0 and float(hp.reward_scale) == 10.0 and float(base_hp.silu) == 0.0
+    # Brax's unroll length of each task: Ant 5, Humanoid 10 (80 steps per env, 32 minibatches)
+    for env, length in (("brax_ant", 5), ("brax_humanoid", 10)):
+        unroll, _ = tts.ppo_config(env, 20_000_000, 21, False, "brax_like_unroll")
+        assert (unroll.gae_unroll, unroll.action_dist) == (length, "tanh_gaussian")
     with pytest.raises(SystemExit):
         tts.main(["--tiny", "--variants", "brax_config,brax_likeness"])
 
