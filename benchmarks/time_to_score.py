@@ -103,14 +103,20 @@ def brax_row(env: str, steps: int, evals: int, tiny: bool) -> dict:
     return row
 
 
-def ppo_config(env: str, steps: int, evals: int, tiny: bool, variant: str = "brax_config") -> tuple[Config, HParams]:
-    """Brax's config with its evaluation every ~steps/(evals − 1) env steps, the run rounded up to
-    whole chunks of eval_every iterations; with VARIANTS[variant]'s changes."""
-    cfg_kw, hp_kw = BRAX_CONFIGS.get(env, BRAX_CONFIGS["brax_ant"])
+def variant_changes(env: str, variant: str, tiny: bool = False) -> tuple[dict, dict]:
+    """VARIANTS[variant]'s (Config, HParams) changes, gae_unroll None made Brax's unroll length."""
     cfg_changes, hp_changes = VARIANTS[variant]
     if "gae_unroll" in cfg_changes and cfg_changes["gae_unroll"] is None:
         brax = brax_ppo.SETTINGS.get(env.removeprefix("brax_"), brax_ppo.SETTINGS["ant"])
         cfg_changes = {**cfg_changes, "gae_unroll": (TINY_BRAX if tiny else brax)["unroll_length"]}
+    return cfg_changes, hp_changes
+
+
+def ppo_config(env: str, steps: int, evals: int, tiny: bool, variant: str = "brax_config") -> tuple[Config, HParams]:
+    """Brax's config with its evaluation every ~steps/(evals − 1) env steps, the run rounded up to
+    whole chunks of eval_every iterations; with VARIANTS[variant]'s changes."""
+    cfg_kw, hp_kw = BRAX_CONFIGS.get(env, BRAX_CONFIGS["brax_ant"])
+    cfg_changes, hp_changes = variant_changes(env, variant, tiny)
     cfg = Config(env=env, **{**cfg_kw, **EVAL, **(TINY_PPO if tiny else {}), **cfg_changes})
     every, chunks = eval_grid(steps, evals, cfg.batch_size)
     return cfg.replace(eval_every=every, total_env_steps=chunks * every * cfg.batch_size).validate(), \

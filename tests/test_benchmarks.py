@@ -210,14 +210,16 @@ def test_time_to_score_helpers_and_variants():
         tts.main(["--tiny", "--variants", "brax_config,brax_likeness"])
 
 
-def test_brax_action_dist_configs_and_refusals():
-    bench = importlib.import_module("benchmarks.investigations.brax_action_dist")
+def test_brax_variants_configs_and_refusals():
+    bench = importlib.import_module("benchmarks.investigations.brax_variants")
     gauss, _ = bench.variant_config("brax_ant", "brax_like", 128, 62)
     tanh, hp = bench.variant_config("brax_ant", "brax_like_tanh", 128, 62)
     assert (gauss.action_dist, tanh.action_dist) == ("gaussian", "tanh_gaussian")
     # Brax's 80 steps per env and 32 minibatches on 128 envs; evaluations at iterations 31 and 62
     assert (tanh.num_steps, tanh.num_minibatches, tanh.num_iterations, tanh.eval_every) == (80, 32, 62, 31)
     assert (tanh.eval_envs, tanh.eval_steps) == (128, 1000) and float(hp.reward_scale) == 10.0
+    unroll, _ = bench.variant_config("brax_ant", "brax_like_unroll", 128, 62)
+    assert unroll == tanh.replace(gae_unroll=5)
     for argv in (["--variants", "brax_like,gaussian"], ["--seeds", "1"]):
         with pytest.raises(SystemExit):
             bench.main(argv)

@@ -1,17 +1,18 @@
-"""Does Brax's tanh-squashed Gaussian change how ppo_jax learns Brax's Ant, at a CPU's scale?
+"""Which of Brax PPO's choices change how ppo_jax learns Brax's Ant, at a CPU's scale?
 
-    python -m benchmarks.investigations.brax_action_dist [--env brax_ant] [--envs 128]
+    python -m benchmarks.investigations.brax_variants [--env brax_ant] [--envs 128]
                                   [--iterations 62] [--seeds 4] [--variants brax_like,brax_like_tanh] [--out DIR]
 
-Each of `time_to_score.VARIANTS` named runs at `throughput.BRAX_CONFIGS[env]` with --envs envs
+Each of `time_to_score.VARIANTS` named (Brax's action distribution, its advantage over unrolls,
+...) runs at `throughput.BRAX_CONFIGS[env]` with --envs envs
 instead of 4096 (so each iteration has Brax's 80 steps per env, 32 minibatches and its epochs,
 on a smaller batch), --seeds seeds vmapped in one program, for --iterations iterations, with
 Brax's evaluation (128 fresh envs, deterministic, 1000 steps) in the program at the middle and
 the end. Per variant: the eval returns with 95% t-intervals over seeds, the training-episode
 return of the last iteration and the policy's entropy; between each variant and the first,
 Welch's test of the final eval return. A smaller batch than Brax's: an indication for the GPU
-runs at 20M steps (`benchmarks.time_to_score`), not their result. Writes brax_action_dist.json
-and brax_action_dist.md to --out (default runs/benchmarks).
+runs at 20M steps (`benchmarks.time_to_score`), not their result. Writes brax_variants.json
+and brax_variants.md to --out (default runs/benchmarks).
 """
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ import numpy as np
 
 import envs
 from benchmarks.throughput import BRAX_CONFIGS
-from benchmarks.time_to_score import EVAL, VARIANTS
+from benchmarks.time_to_score import EVAL, VARIANTS, variant_changes
 from experiments.compare import welch
 from experiments.files import library_versions, write_atomic
 from experiments.preflight import strict_json
@@ -38,7 +39,7 @@ def variant_config(env: str, variant: str, num_envs: int, iterations: int) -> tu
     """Brax's config for `env` with VARIANTS[variant], num_envs envs, an evaluation at the middle
     and at the end."""
     cfg_kw, hp_kw = BRAX_CONFIGS.get(env, BRAX_CONFIGS["brax_ant"])
-    cfg_changes, hp_changes = VARIANTS[variant]
+    cfg_changes, hp_changes = variant_changes(env, variant)
     cfg = Config(env=env, **{**cfg_kw, **EVAL, **cfg_changes, "num_envs": num_envs,
                              "total_env_steps": num_envs * cfg_kw["num_steps"] * iterations,
                              "eval_every": max(1, iterations // 2)})
@@ -60,7 +61,7 @@ def run_variant(cfg: Config, hp: HParams, seeds: int) -> dict:
     ev = np.asarray(m["eval_return"], dtype=float)  # [seeds, iterations], NaN where none was due
     due = np.flatnonzero(np.isfinite(ev[0]))
     steps = np.asarray(m["env_steps"][0])
-    return {"action_dist": cfg.action_dist, "hparams": hp.to_json(), "wall_s": wall,
+    return {"action_dist": cfg.action_dist, "gae_unroll": cfg.gae_unroll, "hparams": hp.to_json(), "wall_s": wall,
             "evals": [{"env_steps": int(steps[i]), "eval_return": _ci(ev[:, i])} for i in due],
             "final_training_return": _ci(np.asarray(m["episode_return"], dtype=float)[:, -1]),
             "final_entropy": _ci(np.asarray(m["entropy"], dtype=float)[:, -1])}
@@ -72,14 +73,14 @@ def _fmt(c: dict) -> str:
 
 def markdown(result: dict) -> str:
     a = result["args"]
-    lines = [f"# Brax's action distribution on {a['env']}, {a['envs']} envs × {a['iterations']} iterations, "
+    lines = [f"# Brax PPO's choices on {a['env']}, {a['envs']} envs × {a['iterations']} iterations, "
              f"{a['seeds']} seeds ({result['device_kind']}, {result['date']})", "",
              "Means with 95% t-intervals over seeds; eval: 128 fresh envs, deterministic, 1000 steps.", "",
-             "| variant | action_dist | " + " | ".join(f"eval at {e['env_steps']:,}" for e in result["rows"][0]["evals"])
+             "| variant | action_dist | gae_unroll | " + " | ".join(f"eval at {e['env_steps']:,}" for e in result["rows"][0]["evals"])
              + " | training return, last iteration | entropy, last iteration | wall s |",
-             "|---|---|" + "---|" * (len(result["rows"][0]["evals"]) + 3)]
+             "|---|---|---|" + "---|" * (len(result["rows"][0]["evals"]) + 3)]
     for r in result["rows"]:
-        lines.append(f"| {r['variant']} | {r['action_dist']} | " + " | ".join(_fmt(e["eval_return"]) for e in r["evals"])
+        lines.append(f"| {r['variant']} | {r['action_dist']} | {r.get('gae_unroll', 0)} | " + " | ".join(_fmt(e["eval_return"]) for e in r["evals"])
                      + f" | {_fmt(r['final_training_return'])} | {_fmt(r['final_entropy'])} | {r['wall_s']:.0f} |")
     lines += ["", "| variant − " + result["rows"][0]["variant"] + ", final eval return | difference [95%] | p (Welch) |",
               "|---|---|---|"]
@@ -114,15 +115,15 @@ def main(argv=None) -> int:
     for v in variants:
         row = {"variant": v, **run_variant(*configs[v], a.seeds)}
         result["rows"].append(row)
-        print(f"[brax_action_dist] {v}: final eval return {_fmt(row['evals'][-1]['eval_return'])} "
+        print(f"[brax_variants] {v}: final eval return {_fmt(row['evals'][-1]['eval_return'])} "
               f"({row['wall_s']:.0f} s)", flush=True)
-        write_atomic(out / "brax_action_dist.json", strict_json(result, indent=1))
+        write_atomic(out / "brax_variants.json", strict_json(result, indent=1))
     first = result["rows"][0]["evals"][-1]["eval_return"]["per_seed"]
     for r in result["rows"][1:]:
         w = welch(r["evals"][-1]["eval_return"]["per_seed"], first)
         result["comparisons"].append({"variant": r["variant"], **w._asdict()})
-    write_atomic(out / "brax_action_dist.json", strict_json(result, indent=1))
-    write_atomic(out / "brax_action_dist.md", markdown(result))
+    write_atomic(out / "brax_variants.json", strict_json(result, indent=1))
+    write_atomic(out / "brax_variants.md", markdown(result))
     print(markdown(result))
     return 0
 
