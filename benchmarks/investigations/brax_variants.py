@@ -59,10 +59,12 @@ def run_variant(cfg: Config, hp: HParams, seeds: int) -> dict:
     m = jax.device_get(m)
     wall = time.perf_counter() - t0
     ev = np.asarray(m["eval_return"], dtype=float)  # [seeds, iterations], NaN where none was due
+    length = np.asarray(m["eval_length"], dtype=float)  # Ant's reward pays each step alive
     due = np.flatnonzero(np.isfinite(ev[0]))
     steps = np.asarray(m["env_steps"][0])
     return {"action_dist": cfg.action_dist, "gae_unroll": cfg.gae_unroll, "hparams": hp.to_json(), "wall_s": wall,
-            "evals": [{"env_steps": int(steps[i]), "eval_return": _ci(ev[:, i])} for i in due],
+            "evals": [{"env_steps": int(steps[i]), "eval_return": _ci(ev[:, i]), "eval_length": _ci(length[:, i])}
+                      for i in due],
             "final_training_return": _ci(np.asarray(m["episode_return"], dtype=float)[:, -1]),
             "final_entropy": _ci(np.asarray(m["entropy"], dtype=float)[:, -1])}
 
@@ -71,17 +73,21 @@ def _fmt(c: dict) -> str:
     return f"{c['mean']:,.1f} [{c['low']:,.1f}, {c['high']:,.1f}]"
 
 
+def _length(e: dict) -> str:
+    return _fmt(e["eval_length"]) if "eval_length" in e else "—"  # not recorded in older files
+
+
 def markdown(result: dict) -> str:
     a = result["args"]
     lines = [f"# Brax PPO's choices on {a['env']}, {a['envs']} envs × {a['iterations']} iterations, "
              f"{a['seeds']} seeds ({result['device_kind']}, {result['date']})", "",
              "Means with 95% t-intervals over seeds; eval: 128 fresh envs, deterministic, 1000 steps.", "",
              "| variant | action_dist | gae_unroll | " + " | ".join(f"eval at {e['env_steps']:,}" for e in result["rows"][0]["evals"])
-             + " | training return, last iteration | entropy, last iteration | wall s |",
-             "|---|---|---|" + "---|" * (len(result["rows"][0]["evals"]) + 3)]
+             + " | eval episode length, last | training return, last iteration | entropy, last iteration | wall s |",
+             "|---|---|---|" + "---|" * (len(result["rows"][0]["evals"]) + 4)]
     for r in result["rows"]:
         lines.append(f"| {r['variant']} | {r['action_dist']} | {r.get('gae_unroll', 0)} | " + " | ".join(_fmt(e["eval_return"]) for e in r["evals"])
-                     + f" | {_fmt(r['final_training_return'])} | {_fmt(r['final_entropy'])} | {r['wall_s']:.0f} |")
+                     + f" | {_length(r['evals'][-1])} | {_fmt(r['final_training_return'])} | {_fmt(r['final_entropy'])} | {r['wall_s']:.0f} |")
     lines += ["", "| variant − " + result["rows"][0]["variant"] + ", final eval return | difference [95%] | p (Welch) |",
               "|---|---|---|"]
     for c in result["comparisons"]:
