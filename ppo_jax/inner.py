@@ -131,7 +131,8 @@ def inner_update(loss_fn, txs, params, opt_state, batch: Batch, key, hp, beta,
                  axis_name: str | None = None):
     """Run the epochs; returns (θ*, opt_state, metrics).
 
-    batch: N = num_minibatches × minibatch-size samples, reshuffled each epoch. metrics are
+    batch: N = num_minibatches × minibatch-size samples (transitions, or the unrolls of an
+    `Unrolls` batch, which a loss made with unrolls=True takes), reshuffled each epoch. metrics are
     averaged over the minibatch steps within the budget K, plus `epochs_applied` (policy
     epochs kept), `kl_last` (the last early-stopping KL measured) and `grad_norm`.
     gmom_blocks > 0: per-sample gradients at every step; where hp.gmom is 1 their GMOM over
