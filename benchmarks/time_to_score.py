@@ -10,7 +10,7 @@ the same last step; its final eval return is the score. Then ppo_jax at
 envs, 1000 steps), for each of `--variants` (VARIANTS: `brax_config` as it is, `brax_like` with
 Brax's SiLU and constant reward scale 10, `brax_like_tanh` that and Brax's tanh-squashed Gaussian
 of state-dependent std, `brax_like_unroll` that and Brax's advantage, `Config.gae_unroll` at
-Brax's unroll length, `brax_like_lecun` that and Brax's LeCun init) each count of `--seeds`
+Brax's unroll length, `brax_like_all` that and Brax's LeCun init and Adam ε) each count of `--seeds`
 vmapped in one program, trained
 in chunks of eval_every iterations so that every evaluation has a host-side time. For each:
   time_to_score_s         from the run's start (compile included) to the first evaluation at
@@ -51,8 +51,10 @@ VARIANTS = {  # (Config, HParams) over BRAX_CONFIGS[env]'s (docs/brax_ppo.md say
     "brax_like_tanh": ({"action_dist": "tanh_gaussian"}, _BRAX_LIKE),
     # and Brax's advantage: GAE in the loss over unrolls of Brax's unroll_length (None: the task's)
     "brax_like_unroll": ({"action_dist": "tanh_gaussian", "gae_unroll": None}, _BRAX_LIKE),
-    # and Brax's LeCun init, policy head included (normal where Brax's is uniform: the same variance)
-    "brax_like_lecun": ({"action_dist": "tanh_gaussian", "gae_unroll": None}, {**_BRAX_LIKE, "ortho_init": 0.0}),
+    # and Brax's LeCun init, policy head included (normal where Brax's is uniform: the same variance),
+    # and Adam's ε
+    "brax_like_all": ({"action_dist": "tanh_gaussian", "gae_unroll": None},
+                      {**_BRAX_LIKE, "ortho_init": 0.0, "adam_eps": 1e-8}),
 }
 TINY_PPO = dict(num_envs=16, num_steps=10, num_minibatches=4, num_epochs=2, hidden_sizes=(32, 32),
                 critic_hidden_sizes=(32, 32), eval_envs=8, eval_steps=50)

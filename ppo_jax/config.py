@@ -201,6 +201,7 @@ FIELDS: tuple[Field, ...] = (
           "the Gaussian policy's initial log-std (with Config.sde_every: of gSDE's noise weights)"),
     Field("adv_clip", np.inf, lambda v: v > 0, "> 0, or inf (off)",
           "advantages (after normalization) clipped to ±adv_clip; inf: off"),
+    Field("adam_eps", 1e-5, lambda v: v > 0, "> 0", "Adam's ε of both optimizers (Brax PPO's: optax's 1e-8)"),
 )
 _BY_NAME = {f.name: f for f in FIELDS}
 

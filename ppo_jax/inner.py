@@ -55,10 +55,11 @@ def join_groups(groups) -> dict:
 
 
 def optimizers(hp, progress) -> dict:
-    """Adam (ε = 1e-5) per group; step lr·(1 − anneal·progress), progress in [0, 1]."""
+    """Adam (ε = hp.adam_eps) per group; step lr·(1 − anneal·progress), progress in [0, 1]."""
     decay = 1.0 - hp.anneal_lr * progress
-    return {"policy": optax.chain(optax.scale_by_adam(eps=1e-5), optax.scale_by_learning_rate(hp.lr * decay)),
-            "value": optax.chain(optax.scale_by_adam(eps=1e-5), optax.scale_by_learning_rate(hp.lr_critic * decay))}
+    return {"policy": optax.chain(optax.scale_by_adam(eps=hp.adam_eps), optax.scale_by_learning_rate(hp.lr * decay)),
+            "value": optax.chain(optax.scale_by_adam(eps=hp.adam_eps),
+                                 optax.scale_by_learning_rate(hp.lr_critic * decay))}
 
 
 def init_opt_state(params, hp) -> dict:

@@ -5,6 +5,7 @@ import importlib
 import json
 import math
 
+import numpy as np
 import pytest
 
 
@@ -206,8 +207,8 @@ def test_time_to_score_helpers_and_variants():
     for env, length in (("brax_ant", 5), ("brax_humanoid", 10)):
         unroll, _ = tts.ppo_config(env, 20_000_000, 21, False, "brax_like_unroll")
         assert (unroll.gae_unroll, unroll.action_dist) == (length, "tanh_gaussian")
-        lecun, lecun_hp = tts.ppo_config(env, 20_000_000, 21, False, "brax_like_lecun")
-        assert lecun == unroll and float(lecun_hp.ortho_init) == 0.0
+        every, every_hp = tts.ppo_config(env, 20_000_000, 21, False, "brax_like_all")
+        assert every == unroll and float(every_hp.ortho_init) == 0.0 and float(every_hp.adam_eps) == np.float32(1e-8)
     with pytest.raises(SystemExit):
         tts.main(["--tiny", "--variants", "brax_config,brax_likeness"])
 

@@ -384,6 +384,16 @@ def test_anneal_lr_switch(anneal):
             np.testing.assert_array_equal(update, -jnp.float32(lr) * adam)
 
 
+def test_adam_eps_is_adams_epsilon():
+    # First step −lr·g/(|g| + ε): at |g| = 1e-6, ε = 1e-5 gives a step of 0.09·lr and Brax's 1e-8
+    # one of 0.99·lr
+    g = jnp.float32([1e-6, -1.0])
+    for eps in (1e-5, 1e-8):
+        tx = inner.optimizers(HParams.make(lr=1.0, anneal_lr=0.0, adam_eps=eps), 0.0)["policy"]
+        update, _ = tx.update(g, tx.init(g))
+        np.testing.assert_allclose(update, -np.float64(g) / (np.abs(np.float64(g)) + eps), rtol=1e-4)
+
+
 def _np_mlp(p, x, act):
     layers = sorted(p["params"], key=lambda name: int(name.split("_")[1]))
     for i, name in enumerate(layers):
