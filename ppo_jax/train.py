@@ -112,7 +112,10 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
     nets = Networks(config.hidden_sizes, env.action_size, env.discrete, config.shared_network,
                     config.critic_hidden_sizes, sde=config.sde_every > 0,
                     squash=config.action_dist == "tanh_gaussian")
-    loss_fn = inner.make_loss_fn(nets, config.kl_estimator, axis_name, unrolls=config.gae_unroll > 0)
+    if config.gae_unroll:
+        loss_fn = inner.make_loss_fn(nets, config.kl_estimator, axis_name, unrolls=True)
+    else:  # the three-argument call a replacement loss (notebooks/your_own_variant.ipynb) implements
+        loss_fn = inner.make_loss_fn(nets, config.kl_estimator, axis_name)
     log_ratio_fn = inner.make_log_ratio_fn(nets)
     n_iter = config.num_iterations
 
