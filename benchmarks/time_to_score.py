@@ -58,7 +58,8 @@ VARIANTS = {  # (Config, HParams) over BRAX_CONFIGS[env]'s (docs/brax_ppo.md say
 }
 TINY_PPO = dict(num_envs=16, num_steps=10, num_minibatches=4, num_epochs=2, hidden_sizes=(32, 32),
                 critic_hidden_sizes=(32, 32), eval_envs=8, eval_steps=50)
-TINY_BRAX = dict(num_envs=16, batch_size=16, num_minibatches=4, unroll_length=5, num_updates_per_batch=2,
+# Brax's batch as TINY_PPO's, 16 envs × 10 steps, so that both run on one evaluation grid
+TINY_BRAX = dict(num_envs=16, batch_size=16, num_minibatches=2, unroll_length=5, num_updates_per_batch=2,
                  num_eval_envs=8, episode_length=50)
 
 

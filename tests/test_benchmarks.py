@@ -198,6 +198,9 @@ def test_time_to_score_helpers_and_variants():
     assert tts.eval_grid(20_000_000, 21, 327_680) == (3, 21)
     full, _ = tts.ppo_config("brax_ant", 20_000_000, 21, False)
     assert (full.eval_every, full.total_env_steps) == (3, 20_643_840)
+    tiny = tts.TINY_BRAX
+    assert tiny["batch_size"] * tiny["num_minibatches"] * tiny["unroll_length"] == \
+        tts.ppo_config("brax_ant", 2_000, 21, True)[0].batch_size  # the tiny run's grids agree too
     base_cfg, base_hp = tts.ppo_config("brax_ant", 2_000, 3, True)
     cfg, hp = tts.ppo_config("brax_ant", 2_000, 3, True, "brax_like_tanh")
     assert (base_cfg.action_dist, cfg.action_dist) == ("gaussian", "tanh_gaussian")
