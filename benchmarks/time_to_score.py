@@ -39,6 +39,7 @@ from benchmarks import brax_ppo
 from benchmarks.throughput import BRAX_CONFIGS
 from experiments.files import library_versions, write_atomic
 from experiments.preflight import strict_json
+from experiments.stats import final_stats
 from ppo_jax import Config, HParams, evaluation, make_trainer, stack
 
 MILESTONES = (5_000_000, 10_000_000, 20_000_000)
@@ -192,20 +193,26 @@ def _markdown(result: dict) -> str:
     lines = [f"# Time to Brax PPO's score, {result['env']} on {result['device_kind']} ({result['date']})", "",
              f"Score: Brax PPO's final deterministic eval return, {b['final_eval_return']:.1f} at "
              f"{b['curve'][-1][0]:,} steps.", "",
-             "| run | wall s | compile s | time to score s | steady time to score s | eval s | final eval return |",
+             "| run | wall s | compile s | time to score s | steady time to score s | eval s | final eval return (95% interval over seeds) |",
              "|---|---|---|---|---|---|---|",
              f"| Brax PPO | {b['wall_s']:.1f} | — | {_s(b['time_to_score_s'])} | — | — | {b['final_eval_return']:.1f} |"]
     for r in result["ppo_jax"]:
         t, st = r["time_to_score_s"], r["steady_time_to_score_s"]
         lines.append(f"| {_name(r)} | {r['wall_s']:.1f} | {r['compile_s']:.1f} | {_s(t['all_seeds'])} "
                      f"(mean of seeds: {_s(t['mean_of_seeds'])}) | {_s(st['all_seeds'])} | {r['eval_s']:.3f} | "
-                     f"{r['final_eval_return']['mean']:.1f} |")
+                     f"{_final(r['final_eval_return']['per_seed'])} |")
     lines += ["", "| run | " + " | ".join(f"return at {m / 1e6:g}M" for m in MILESTONES) + " |",
               "|---|" + "---|" * len(MILESTONES)]
     for name, at in [("Brax PPO", b["returns_at"])] + [(_name(r), r["returns_at"]) for r in result["ppo_jax"]]:
         cells = [f"{at[str(m)]['return']:.1f} ({at[str(m)]['step']:,})" if str(m) in at else "—" for m in MILESTONES]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _final(per_seed) -> str:
+    """The mean over seeds, with its 95% t-interval where there are two or more."""
+    mean, low, high, _ = final_stats(per_seed)
+    return f"{mean:.1f}" + (f" [{low:.1f}, {high:.1f}]" if len(per_seed) > 1 else "")
 
 
 def _name(row: dict) -> str:
