@@ -31,11 +31,12 @@ PARTS: dict[str, Part] = {
                       (Step("large_run", ("--env", "brax_ant", "--steps", "20000000")),)),
     "brax_ppo": Part("Brax PPO on Ant and Humanoid at its own settings, 20M steps: steady env steps/s, end to end",
                      (Step("brax_ppo", ("--env", "ant"), "ant"), Step("brax_ppo", ("--env", "humanoid"), "humanoid"))),
-    "time_to_score": Part("wall-clock to Brax PPO's 20M-step deterministic eval return, Brax PPO against ppo_jax "
+    "time_to_score": Part("wall-clock to Brax PPO's 20M-step deterministic eval return (3 Brax PPO runs), against ppo_jax "
                           "with 1, 3 and 8 seeds vmapped at the Brax config, with Brax's SiLU and reward scale, and with "
                           "its tanh-squashed Gaussian too, with its advantage over unrolls too, and with its LeCun init and Adam ε too, "
                           "Ant and Humanoid; returns at 5M, 10M, 20M steps",
-                          tuple(Step("time_to_score", ("--env", f"brax_{t}", "--variants", "brax_config,brax_like,brax_like_tanh,brax_like_unroll,brax_like_all"), t)
+                          tuple(Step("time_to_score", ("--env", f"brax_{t}", "--brax-seeds", "1,2,3",
+                                                        "--variants", "brax_config,brax_like,brax_like_tanh,brax_like_unroll,brax_like_all"), t)
                                 for t in ("ant", "humanoid"))),
     "sweep": Part("the classic-config sweep of 64 and 256 vmapped runs on brax_hopper against raw physics",
                   (Step("throughput", ("--parts", "sweep", "--sweep-runs", "64,256", "--sweep-iterations", "4")),)),

@@ -1,18 +1,19 @@
-"""Wall-clock to Brax PPO's score: Brax PPO and ppo_jax at Brax's config, one card, one call.
+"""Wall-clock to Brax PPO's score: Brax PPO and ppo_jax at Brax's config, one card.
 
     python -m benchmarks.time_to_score [--env brax_ant] [--steps 20000000] [--seeds 1,3,8]
-                                       [--variants brax_config] [--evals 21] [--tiny] [--out DIR]
+                                       [--variants brax_config] [--brax-seeds 1] [--evals 21]
+                                       [--resume JSON ...] [--tiny] [--out DIR]
 
-Brax PPO runs first, with its deterministic evaluation (`deterministic_eval=True`, 128 envs,
-1000 steps) about `--evals` times, on the same grid of env steps as ppo_jax's evaluations and to
-the same last step; its final eval return is the score. Then ppo_jax at
-`throughput.BRAX_CONFIGS[env]` with the same protocol in the program (`Config.eval_every`, 128
-envs, 1000 steps), for each of `--variants` (VARIANTS: `brax_config` as it is, `brax_like` with
-Brax's SiLU and constant reward scale 10, `brax_like_tanh` that and Brax's tanh-squashed Gaussian
-of state-dependent std, `brax_like_unroll` that and Brax's advantage, `Config.gae_unroll` at
-Brax's unroll length, `brax_like_all` that and Brax's LeCun init and Adam ε) each count of `--seeds`
-vmapped in one program, trained
-in chunks of eval_every iterations so that every evaluation has a host-side time. For each:
+Brax PPO runs first, once per `--brax-seeds` seed, with its deterministic evaluation
+(`deterministic_eval=True`, 128 envs, 1000 steps) about `--evals` times, on the same grid of env
+steps as ppo_jax's evaluations and to the same last step; the mean of its runs' final eval returns
+is the score. Then ppo_jax at `throughput.BRAX_CONFIGS[env]` with the same protocol in the program
+(`Config.eval_every`, 128 envs, 1000 steps), for each of `--variants` (VARIANTS: `brax_config` as
+it is, `brax_like` with Brax's SiLU and constant reward scale 10, `brax_like_tanh` that and Brax's
+tanh-squashed Gaussian of state-dependent std, `brax_like_unroll` that and Brax's advantage,
+`Config.gae_unroll` at Brax's unroll length, `brax_like_all` that and Brax's LeCun init and Adam
+ε) each count of `--seeds` vmapped in one program, trained in chunks of eval_every iterations so
+that every evaluation has a host-side time. For each:
   time_to_score_s         from the run's start (compile included) to the first evaluation at
                           or above the score; for vmapped seeds, per seed, the mean over seeds
                           and the last seed to get there;
@@ -20,13 +21,18 @@ in chunks of eval_every iterations so that every evaluation has a host-side time
   returns_at              the eval return nearest 5M, 10M and 20M env steps (with its step);
   eval_s                  one evaluation alone (ppo_jax; timed apart after training), so the
                           evaluations' share of the wall-clock can be taken out.
-Writes time_to_score.json and time_to_score.md to --out. `--tiny` shrinks every setting (2,000
-steps on 16 envs unless --steps is given) so the whole path runs on a CPU.
+Writes time_to_score.json and time_to_score.md to --out after every run, so a call cut short
+keeps the runs it finished. A study longer than one call goes in pieces: `--resume` an earlier
+time_to_score.json (same task, steps and evals, same card) and only the runs it lacks are made;
+`--brax-seeds none` or `--variants none` leaves one side out of a piece, and resuming several
+files with nothing left to run merges them, anywhere. `--tiny` shrinks every setting (2,000 steps
+on 16 envs unless --steps is given) so the whole path runs on a CPU.
 """
 from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import os
 import time
 from pathlib import Path
@@ -91,23 +97,36 @@ def eval_grid(steps: int, evals: int, batch: int) -> tuple[int, int]:
     return every, -(-steps // (every * batch))
 
 
-def brax_row(env: str, steps: int, evals: int, tiny: bool) -> dict:
-    """Brax PPO's run with its deterministic evaluation; its score is the last eval return.
+def brax_run(env: str, steps: int, evals: int, tiny: bool, seed: int) -> dict:
+    """One Brax PPO run (Brax's `seed`) with its deterministic evaluation.
 
     Brax rounds its run up to whole evaluation intervals; it is given the grid of `eval_grid`
     (num_evals = chunks + 1, the first at step 0) so that it stops where ppo_jax does.
     """
     name = env.removeprefix("brax_")
     base = brax_ppo.SETTINGS.get(name, brax_ppo.SETTINGS["ant"])
-    settings = {**base, "deterministic_eval": True, "num_eval_envs": 128,
-                "episode_length": 1000, **(TINY_BRAX if tiny else {})}
+    settings = {**base, "deterministic_eval": True, "num_eval_envs": 128, "episode_length": 1000,
+                **(TINY_BRAX if tiny else {}), "seed": seed}
     batch = settings["batch_size"] * settings["unroll_length"] * settings["num_minibatches"]
     every, chunks = eval_grid(steps, evals, batch)
-    row = brax_ppo.run(name, chunks * every * batch, {**settings, "num_evals": chunks + 1})
-    steps_, returns = zip(*row["curve"])
-    row["time_to_score_s"] = first_reach(steps_, row["times_s"], returns, row["final_eval_return"])["s"]
-    row["returns_at"] = returns_at(steps_, returns, MILESTONES)
-    return row
+    return brax_ppo.run(name, chunks * every * batch, {**settings, "num_evals": chunks + 1})
+
+
+def brax_summary(runs: list[dict]) -> dict:
+    """Brax PPO's runs, all on one grid, as one row; the score is their mean final eval return."""
+    steps = [s for s, _ in runs[0]["curve"]]
+    if any([s for s, _ in r["curve"]] != steps for r in runs):
+        raise SystemExit("time_to_score: Brax PPO's runs were evaluated on different grids of steps; "
+                         "merge only runs of one --env, --steps and --evals")
+    returns = np.array([[ret for _, ret in r["curve"]] for r in runs])  # [runs, evals]
+    times = np.array([r["times_s"] for r in runs])
+    mean, score = returns.mean(axis=0), float(returns[:, -1].mean())
+    return {"seeds": [r["settings"]["seed"] for r in runs], "score": score,
+            "final_eval_return": {"mean": score, "per_run": returns[:, -1].tolist()},
+            "wall_s": float(np.mean([r["wall_s"] for r in runs])),
+            "time_to_score_s": {"per_run": [first_reach(steps, t, r, score)["s"] for t, r in zip(times, returns)],
+                                "mean_of_runs": first_reach(steps, times.mean(axis=0), mean, score)["s"]},
+            "returns_at": returns_at(steps, mean, MILESTONES), "last_step": steps[-1], "runs": runs}
 
 
 def variant_changes(env: str, variant: str, tiny: bool = False) -> tuple[dict, dict]:
@@ -130,7 +149,7 @@ def ppo_config(env: str, steps: int, evals: int, tiny: bool, variant: str = "bra
         HParams.make(**{**hp_kw, **hp_changes})
 
 
-def ppo_row(cfg: Config, hp: HParams, seeds: int, score: float, variant: str = "brax_config") -> dict:
+def ppo_row(cfg: Config, hp: HParams, seeds: int, variant: str = "brax_config") -> dict:
     """ppo_jax's `seeds` runs vmapped, in chunks of eval_every iterations, timed per chunk."""
     t0 = time.perf_counter()
     trainer = make_trainer(cfg)
@@ -152,22 +171,31 @@ def ppo_row(cfg: Config, hp: HParams, seeds: int, score: float, variant: str = "
     wall_s = time.perf_counter() - t0
     returns = np.stack(returns)  # [evals, seeds]
     times = np.asarray(times)
-    per_seed = [first_reach(steps, times, returns[:, j], score)["s"] for j in range(seeds)]
     mean = returns.mean(axis=1)
-    eval_s = eval_seconds(trainer, state, hps, cfg)
-    steady = lambda s: None if s is None else s - compile_s
-    reached = [s for s in per_seed if s is not None]
-    all_s = max(reached) if len(reached) == seeds else None
-    return {"variant": variant, "action_dist": cfg.action_dist, "hparams": hp.to_json(), "seeds": seeds, "setup_s": setup_s, "compile_s": compile_s, "wall_s": wall_s,
+    return {"variant": variant, "action_dist": cfg.action_dist, "hparams": hp.to_json(), "seeds": seeds,
+            "setup_s": setup_s, "compile_s": compile_s, "wall_s": wall_s,
             "steady_env_steps_per_s": seeds * (steps[-1] - steps[0]) / max(times[-1] - times[0], 1e-9)
             if len(steps) > 1 else None,
-            "eval_s": eval_s, "evaluations": len(steps),
-            "time_to_score_s": {"per_seed": per_seed, "mean_of_seeds": first_reach(steps, times, mean, score)["s"],
-                                "all_seeds": all_s},
-            "steady_time_to_score_s": {"per_seed": [steady(s) for s in per_seed], "all_seeds": steady(all_s)},
+            "eval_s": eval_seconds(trainer, state, hps, cfg), "evaluations": len(steps),
             "returns_at": returns_at(steps, mean, MILESTONES),
             "final_eval_return": {"mean": float(mean[-1]), "per_seed": returns[-1].tolist()},
             "curve": {"steps": steps, "times_s": times.tolist(), "eval_return": returns.tolist()}}
+
+
+def scored(row: dict, score: float | None) -> dict:
+    """ppo_jax's row with its times to `score`: per seed, for the mean over seeds, and for the last
+    seed to get there; from the run's start and from the end of its compile. None: not reached."""
+    c = row["curve"]
+    returns = np.asarray(c["eval_return"], dtype=float)  # [evals, seeds]
+    if score is None:
+        per_seed, of_mean = [None] * returns.shape[1], None
+    else:
+        per_seed = [first_reach(c["steps"], c["times_s"], returns[:, j], score)["s"] for j in range(returns.shape[1])]
+        of_mean = first_reach(c["steps"], c["times_s"], returns.mean(axis=1), score)["s"]
+    all_s = max(per_seed) if all(s is not None for s in per_seed) else None
+    steady = lambda s: None if s is None else s - row["compile_s"]
+    return {**row, "time_to_score_s": {"per_seed": per_seed, "mean_of_seeds": of_mean, "all_seeds": all_s},
+            "steady_time_to_score_s": {"per_seed": [steady(s) for s in per_seed], "all_seeds": steady(all_s)}}
 
 
 def eval_seconds(trainer, state, hps, cfg: Config) -> float:
@@ -190,20 +218,27 @@ def eval_seconds(trainer, state, hps, cfg: Config) -> float:
 
 def _markdown(result: dict) -> str:
     b = result["brax_ppo"]
-    lines = [f"# Time to Brax PPO's score, {result['env']} on {result['device_kind']} ({result['date']})", "",
-             f"Score: Brax PPO's final deterministic eval return, {b['final_eval_return']:.1f} at "
-             f"{b['curve'][-1][0]:,} steps.", "",
-             "| run | wall s | compile s | time to score s | steady time to score s | eval s | final eval return (95% interval over seeds) |",
-             "|---|---|---|---|---|---|---|",
-             f"| Brax PPO | {b['wall_s']:.1f} | — | {_s(b['time_to_score_s'])} | — | — | {b['final_eval_return']:.1f} |"]
+    head = [f"# Time to Brax PPO's score, {result['env']} on {result['device_kind']} ({result['date']})", ""]
+    if b is None:
+        head += ["No Brax PPO run, so no score: merge one in with --resume.", ""]
+    else:
+        head += [f"Score: Brax PPO's final deterministic eval return, the mean of {len(b['seeds'])} run(s) "
+                 f"(Brax's seed {', '.join(map(str, b['seeds']))}), {b['score']:.1f} at {b['last_step']:,} steps.", ""]
+    lines = head + ["| run | wall s | compile s | time to score s | steady time to score s | eval s | "
+                    "final eval return (95% interval over seeds) |", "|---|---|---|---|---|---|---|"]
+    if b is not None:
+        lines.append(f"| Brax PPO × {len(b['seeds'])} | {b['wall_s']:.1f} (mean of runs) | — | "
+                     f"{_s(b['time_to_score_s']['mean_of_runs'])} (the mean curve) | — | — | "
+                     f"{_final(b['final_eval_return']['per_run'])} |")
     for r in result["ppo_jax"]:
         t, st = r["time_to_score_s"], r["steady_time_to_score_s"]
         lines.append(f"| {_name(r)} | {r['wall_s']:.1f} | {r['compile_s']:.1f} | {_s(t['all_seeds'])} "
                      f"(mean of seeds: {_s(t['mean_of_seeds'])}) | {_s(st['all_seeds'])} | {r['eval_s']:.3f} | "
                      f"{_final(r['final_eval_return']['per_seed'])} |")
+    rows = ([("Brax PPO", b["returns_at"])] if b is not None else []) + [(_name(r), r["returns_at"]) for r in result["ppo_jax"]]
     lines += ["", "| run | " + " | ".join(f"return at {m / 1e6:g}M" for m in MILESTONES) + " |",
               "|---|" + "---|" * len(MILESTONES)]
-    for name, at in [("Brax PPO", b["returns_at"])] + [(_name(r), r["returns_at"]) for r in result["ppo_jax"]]:
+    for name, at in rows:
         cells = [f"{at[str(m)]['return']:.1f} ({at[str(m)]['step']:,})" if str(m) in at else "—" for m in MILESTONES]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -223,13 +258,59 @@ def _s(x) -> str:
     return "not reached" if x is None else f"{x:.1f}"
 
 
+def _counts(text: str, flag: str, smallest: int) -> list[int]:
+    """A comma-separated list of whole numbers >= smallest, or none for "none"."""
+    if text == "none":
+        return []
+    try:
+        values = [int(v) for v in text.split(",")]
+    except ValueError:
+        raise SystemExit(f"time_to_score: {flag} {text}: whole numbers separated by commas, or none")
+    if any(v < smallest for v in values):
+        raise SystemExit(f"time_to_score: {flag} {text}: each must be >= {smallest}")
+    return values
+
+
+def earlier(paths: list[str], env: str, steps: int, evals: int, tiny: bool) -> tuple[dict, dict, str | None]:
+    """Brax PPO's runs by seed, ppo_jax's rows by (variant, seeds), and the card, from earlier
+    time_to_score.json files of the same task and grid (later files win)."""
+    brax, ppo, cards = {}, {}, set()
+    for path in paths:
+        try:
+            old = json.loads(Path(path).read_text())
+        except (OSError, ValueError) as e:
+            raise SystemExit(f"time_to_score: --resume {path}: not a readable time_to_score.json ({e})")
+        args = old.get("args", {})
+        theirs = (old.get("env"), args.get("steps"), args.get("evals"), bool(args.get("tiny")))
+        if theirs != (env, steps, evals, tiny):
+            raise SystemExit(f"time_to_score: --resume {path}: ran env, steps, evals, tiny = {theirs}, "
+                             f"not this call's {(env, steps, evals, tiny)}")
+        cards.add(old["device_kind"])
+        b = old.get("brax_ppo")
+        for run in ([] if b is None else b.get("runs", [b])):  # files before several Brax runs hold one
+            if run["settings"]["seed"] in brax:  # GPU runs of one seed differ: a duplicate is not a new draw
+                print(f"time_to_score: Brax PPO seed {run['settings']['seed']} again in {path}: keeping this one")
+            brax[run["settings"]["seed"]] = {k: run[k] for k in ("env", "steps", "wall_s", "steady_env_steps_per_s",
+                                                                   "final_eval_return", "curve", "times_s", "settings")}
+        for row in old.get("ppo_jax", []):
+            ppo[(row.get("variant", "brax_config"), row["seeds"])] = row
+    if len(cards) > 1:
+        raise SystemExit(f"time_to_score: --resume files ran on different cards ({', '.join(sorted(cards))}); "
+                         "times compare only on one")
+    return brax, ppo, cards.pop() if cards else None
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--env", default="brax_ant", help="a Brax task of ours: brax_ant, brax_humanoid, brax_hopper, ...")
     p.add_argument("--steps", type=int, default=None, help="env steps of every run (default 20M; --tiny: 2,000)")
     p.add_argument("--seeds", default="1,3,8", help="ppo_jax seed counts, each one vmapped program")
-    p.add_argument("--variants", default="brax_config", help=f"ppo_jax variants, of {', '.join(VARIANTS)}")
+    p.add_argument("--variants", default="brax_config", help=f"ppo_jax variants, of {', '.join(VARIANTS)}; or none")
+    p.add_argument("--brax-seeds", default="1", help="Brax PPO's seeds, one run each; or none")
     p.add_argument("--evals", type=int, default=21, help="evaluations per run, the first at step 0 for Brax")
+    p.add_argument("--resume", action="append", default=[], metavar="JSON",
+                   help="an earlier time_to_score.json of this task and grid: its runs are kept, only the "
+                        "missing ones run (repeat to merge several)")
     p.add_argument("--tiny", action="store_true", help="tiny settings for a CPU smoke run")
     p.add_argument("--out", default=os.environ.get("OUT") or "runs/benchmarks")
     a = p.parse_args(argv)
@@ -238,42 +319,47 @@ def main(argv=None) -> int:
         p.error(f"--env {a.env}: needs one of Brax's tasks (brax_ant, brax_humanoid, ...), which Brax PPO also runs")
     if a.steps < 1 or a.evals < 2:
         p.error(f"--steps must be >= 1 and --evals >= 2, got {a.steps} and {a.evals}")
-    try:
-        seeds = [int(s) for s in a.seeds.split(",")]
-    except ValueError:
-        p.error(f"--seeds {a.seeds}: whole numbers separated by commas")
-    if any(s < 1 for s in seeds):
-        p.error(f"--seeds {a.seeds}: each count must be >= 1")
-    variants = a.variants.split(",")
+    seeds = _counts(a.seeds, "--seeds", 1)
+    brax_seeds = _counts(a.brax_seeds, "--brax-seeds", 0)
+    variants = [] if a.variants == "none" else a.variants.split(",")
     bad = [v for v in variants if v not in VARIANTS]
     if bad:
-        p.error(f"--variants {a.variants}: {', '.join(bad)} not one of {', '.join(VARIANTS)}")
+        p.error(f"--variants {a.variants}: {', '.join(bad)} not one of {', '.join(VARIANTS)}, or none")
     configs = {v: ppo_config(a.env, a.steps, a.evals, a.tiny, v) for v in variants}  # refused here, before any compile
+    brax, ppo, card = earlier(a.resume, a.env, a.steps, a.evals, a.tiny)
+    todo_brax = [s for s in brax_seeds if s not in brax]
+    todo_ppo = [(v, n) for v in variants for n in seeds if (v, n) not in ppo]
+    here = jax.devices()[0].device_kind
+    if card is not None and card != here and (todo_brax or todo_ppo):
+        raise SystemExit(f"time_to_score: --resume: the earlier runs are on {card}, this card is {here}: "
+                         "times compare only on one card")
     cfg, hp = configs.get("brax_config") or ppo_config(a.env, a.steps, a.evals, a.tiny)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    result = {"env": a.env, "device_kind": jax.devices()[0].device_kind, "versions": library_versions(),
+    result = {"env": a.env, "device_kind": card or here, "versions": library_versions(),
               "date": datetime.date.today().isoformat(), "args": vars(a), "xla_flags": os.environ.get("XLA_FLAGS"),
               "config": {k: getattr(cfg, k) for k in ("num_envs", "num_steps", "num_minibatches", "num_epochs",
                                                       "total_env_steps", "eval_every", "eval_envs", "eval_steps")},
               "hparams": hp.to_json()}
 
     def save():
+        """Every run so far, each ppo_jax row against the score of the Brax runs so far."""
+        result["brax_ppo"] = brax_summary([brax[s] for s in sorted(brax)]) if brax else None
+        score = result["brax_ppo"]["score"] if brax else None
+        result["ppo_jax"] = [scored(row, score) for row in ppo.values()]
         write_atomic(out / "time_to_score.json", strict_json(result, indent=1))
-        if "ppo_jax" in result:
-            write_atomic(out / "time_to_score.md", _markdown(result))
+        write_atomic(out / "time_to_score.md", _markdown(result))
 
-    result["brax_ppo"] = brax_row(a.env, a.steps, a.evals, a.tiny)
     save()
-    score = result["brax_ppo"]["final_eval_return"]
-    print(f"BRAX_PPO score {score:.1f}, reached at {_s(result['brax_ppo']['time_to_score_s'])} s", flush=True)
-    result["ppo_jax"] = []
-    for variant, n in [(v, n) for v in variants for n in seeds]:
-        result["ppo_jax"].append(ppo_row(*configs[variant], n, score, variant))
-        r = result["ppo_jax"][-1]
-        print(f"PPO_JAX {variant} × {n}: final eval return {r['final_eval_return']['mean']:.1f}, time to score "
-              f"{_s(r['time_to_score_s']['all_seeds'])} s (compile {r['compile_s']:.1f} s, one evaluation "
-              f"{r['eval_s']:.3f} s)", flush=True)
+    for s in todo_brax:
+        brax[s] = brax_run(a.env, a.steps, a.evals, a.tiny, s)
+        print(f"BRAX_PPO seed {s}: final eval return {brax[s]['final_eval_return']:.1f} in {brax[s]['wall_s']:.1f} s",
+              flush=True)
+        save()
+    for variant, n in todo_ppo:
+        ppo[(variant, n)] = r = ppo_row(*configs[variant], n, variant)
+        print(f"PPO_JAX {variant} × {n}: final eval return {_final(r['final_eval_return']['per_seed'])} in "
+              f"{r['wall_s']:.1f} s (compile {r['compile_s']:.1f} s, one evaluation {r['eval_s']:.3f} s)", flush=True)
         save()
     print(_markdown(result))
     return 0

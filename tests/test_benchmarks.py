@@ -229,3 +229,46 @@ def test_brax_variants_configs_and_refusals():
     for argv in (["--variants", "brax_like,gaussian"], ["--seeds", "1"]):
         with pytest.raises(SystemExit):
             bench.main(argv)
+
+
+def _tts_piece(path, brax_seeds=(), ppo=(), card="NVIDIA H200"):
+    """A time_to_score.json of the tiny grid (2,000 steps, 3 evaluations) with made-up runs."""
+    steps = [0, 1040, 2080]
+    brax = [{"env": "ant", "steps": 2080, "wall_s": 10.0 * s, "steady_env_steps_per_s": 1.0,
+             "final_eval_return": ret[-1], "curve": [list(p) for p in zip(steps, ret)],
+             "times_s": [1.0, 2.0, 3.0], "settings": {"seed": s}} for s, ret in brax_seeds]
+    rows = [{"variant": "brax_like_all", "seeds": len(ret[0]), "compile_s": 5.0, "wall_s": 9.0, "eval_s": 0.1,
+             "returns_at": {}, "final_eval_return": {"mean": float(np.mean(ret[-1])), "per_seed": ret[-1]},
+             "curve": {"steps": steps[1:] + [3120], "times_s": [6.0, 7.0, 8.0], "eval_return": ret}} for ret in ppo]
+    doc = {"env": "brax_ant", "device_kind": card, "args": {"steps": 2000, "evals": 3, "tiny": True},
+           "brax_ppo": {"runs": brax} if brax else None, "ppo_jax": rows}
+    path.write_text(json.dumps(doc))
+    return str(path)
+
+
+def test_time_to_score_pieces_merge(tmp_path):
+    tts = importlib.import_module("benchmarks.time_to_score")
+    # Brax PPO in one piece (seeds 1 and 2: final 40 and 60, so the score is 50), ppo_jax's two
+    # seeds in another (40 then 55 for seed 0; 50 at its second evaluation for seed 1)
+    a = _tts_piece(tmp_path / "a.json", brax_seeds=[(1, [0.0, 30.0, 40.0]), (2, [0.0, 50.0, 60.0])])
+    b = _tts_piece(tmp_path / "b.json", ppo=[[[10.0, 20.0], [40.0, 50.0], [55.0, 45.0]]])
+    out = tmp_path / "merged"
+    assert tts.main(["--tiny", "--evals", "3", "--brax-seeds", "1,2", "--seeds", "2", "--variants",
+                     "brax_like_all", "--resume", a, "--resume", b, "--out", str(out)]) == 0
+    merged = json.loads((out / "time_to_score.json").read_text())
+    assert merged["device_kind"] == "NVIDIA H200"  # nothing ran here, so the pieces' card
+    brax = merged["brax_ppo"]
+    assert brax["seeds"] == [1, 2] and brax["score"] == 50.0
+    assert brax["time_to_score_s"] == {"per_run": [None, 2.0], "mean_of_runs": 3.0}  # mean curve 0, 40, 50
+    row, = merged["ppo_jax"]
+    assert row["time_to_score_s"] == {"per_seed": [8.0, 7.0], "mean_of_seeds": 8.0, "all_seeds": 8.0}
+    assert row["steady_time_to_score_s"] == {"per_seed": [3.0, 2.0], "all_seeds": 3.0}
+    assert "50.0 [-77.1, 177.1]" in (out / "time_to_score.md").read_text()  # Brax's two runs, t(1) interval
+    # refusals, before anything runs: another grid, another card, a bad seed list
+    for argv, says in ((["--tiny", "--resume", a], "ran env, steps, evals, tiny"),
+                       (["--tiny", "--evals", "3", "--resume", a, "--resume",
+                         _tts_piece(tmp_path / "c.json", card="NVIDIA H100 80GB HBM3")], "different cards"),
+                       (["--tiny", "--evals", "3", "--resume", a, "--brax-seeds", "1,2,3"], "this card is"),
+                       (["--tiny", "--brax-seeds", "1,-2"], "each must be >= 0")):
+        with pytest.raises(SystemExit, match=says):
+            tts.main(argv + ["--out", str(tmp_path / "x")])
