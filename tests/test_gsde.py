@@ -119,7 +119,10 @@ def test_log_std_init_sets_the_initial_log_std():
 
 
 # A tiny Pendulum program's metrics from key 0 with the default HParams, recorded (float.hex)
-# on jax 0.10.2's CPU backend before gSDE and log_std_init existed.
+# on jax 0.10.2's CPU backend before gSDE and log_std_init existed. Compared to float rounding:
+# other CPUs vectorize reductions and sin/cos differently (an AMD EPYC with AVX-512 gives 1e-7
+# relative in mean_reward and grad_norm; the policy loss and KL, means that nearly cancel, move by
+# 9e-8 and 3e-11 absolute).
 BEFORE = {
     "mean_reward": ["-0x1.0834820000000p+2", "-0x1.0544700000000p+3"],
     "policy_loss": ["-0x1.09c4e00000000p-12", "-0x1.4114000000000p-18"],
@@ -134,11 +137,13 @@ TINY_PENDULUM = Config(env="pendulum", num_envs=4, num_steps=8, num_minibatches=
 
 @pytest.mark.skipif(jax.__version__ != "0.10.2" or jax.default_backend() != "cpu",
                     reason="the reference was recorded on jax 0.10.2's CPU backend")
-def test_defaults_train_bitwise_as_before():
+def test_defaults_train_as_before():
     assert float(HParams.make().log_std_init) == 0 and Config().sde_every == 0
     _, metrics = jax.jit(make_trainer(TINY_PENDULUM).train)(jax.random.key(0), HParams.make())
+    near_zero = {"policy_loss": 1e-6, "approx_kl_k3": 1e-9}  # absolute tolerances where |x| is tiny
     for name, values in BEFORE.items():
-        assert [float(x).hex() for x in np.asarray(metrics[name], np.float64)] == values, name
+        np.testing.assert_allclose(np.asarray(metrics[name], np.float64), [float.fromhex(v) for v in values],
+                                   rtol=1e-5, atol=near_zero.get(name, 0.0), err_msg=name)
 
 
 def test_tiny_gsde_program_trains():
