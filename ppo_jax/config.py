@@ -202,6 +202,10 @@ FIELDS: tuple[Field, ...] = (
     Field("adv_clip", np.inf, lambda v: v > 0, "> 0, or inf (off)",
           "advantages (after normalization) clipped to ±adv_clip; inf: off"),
     Field("adam_eps", 1e-5, lambda v: v > 0, "> 0", "Adam's ε of both optimizers (Brax PPO's: optax's 1e-8)"),
+    _switch("trunc_bootstrap", 1.0, "1: a truncated step bootstrapped from V(final obs); 0: its δ zeroed, "
+            "as Brax PPO's, so it adds nothing to the losses"),
+    _switch("next_target", 0.0, "1: the advantage r_t + γ·target_{t+1} − V_t from the next step's λ-return, "
+            "as Brax PPO's (0: GAE's)"),
 )
 _BY_NAME = {f.name: f for f in FIELDS}
 

@@ -96,7 +96,7 @@ def unroll_gae(values, boot_values, u: Unrolls, hp) -> tuple[jax.Array, Batch]:
     stored = jnp.concatenate([u.final_value[:, :-1], boot_values[:, None]], axis=1)
     next_values = jnp.where(u.truncation > 0, stored, inside)
     adv, target = advantages.gae(u.reward.T, values.T, next_values.T, u.termination.T, u.truncation.T,
-                                 hp.gamma, hp.gae_lambda)
+                                 hp.gamma, hp.gae_lambda, hp.trunc_bootstrap, hp.next_target)
     flat = lambda x: x.reshape((-1,) + x.shape[2:])
     batch = Batch(obs=flat(u.obs), action=flat(u.action), log_prob=flat(u.log_prob),
                   dist=jax.tree.map(flat, u.dist), value=flat(u.value),

@@ -184,7 +184,8 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
         values = nets.value(params, obs, hp)
         next_values = nets.value(params, final_obs, hp)
         adv, targets = advantages.gae(rewards, values, next_values, traj.termination,
-                                      traj.truncation, hp.gamma, hp.gae_lambda)
+                                      traj.truncation, hp.gamma, hp.gae_lambda, hp.trunc_bootstrap,
+                                      hp.next_target)
         flat = lambda x: x.reshape((-1,) + x.shape[2:])
         columns = Batch(obs=obs, action=traj.action, log_prob=traj.log_prob, dist=traj.dist, value=values,
                         advantage=adv, target=targets)

@@ -94,3 +94,52 @@ def test_gae_lambda_one_is_return_to_go():
             expected[t, b] = ret
     _, targets = gae(rewards, values, next_values, term, trunc, gamma, 1.0)
     np.testing.assert_allclose(np.asarray(targets), expected, rtol=1e-5, atol=1e-5)
+
+
+def test_gae_brax_forms_hand_example():
+    # The hand example above with Brax PPO's two forms (γ = λ = 0.5, so γ(1 − λ) = 0.25).
+    # trunc_bootstrap 0: step 2's δ is 0, so A2 = 0 and its target is v2 = 0.5.
+    # next_target 1: A'_t = δ_t + γ(1 − done_t)·A_{t+1}, A the λ-advantage [1.25, 1, 0, 0.75, 1]:
+    #   A'4 = 1   A'3 = 0.5 + 0.5·1 = 1   A'2 = 0 (truncated)   A'1 = 1 (terminal)   A'0 = 1 + 0.5·1 = 1.5
+    col = lambda *xs: np.array(xs, np.float32)[:, None]
+    data = dict(rewards=col(1, 2, 1, 1, 1), values=col(0.5, 1, 0.5, 1, 1), next_values=col(1, 9, 2, 1, 2),
+                terminations=col(0, 1, 0, 0, 0), truncations=col(0, 0, 1, 0, 0), gamma=0.5, lam=0.5)
+    adv, targets = gae(**data, trunc_bootstrap=0.0)
+    np.testing.assert_array_equal(np.asarray(adv)[:, 0], [1.25, 1.0, 0.0, 0.75, 1.0])
+    np.testing.assert_array_equal(np.asarray(targets)[:, 0], [1.75, 2.0, 0.5, 1.75, 2.0])
+    adv, targets = gae(**data, trunc_bootstrap=0.0, next_target=1.0)
+    np.testing.assert_array_equal(np.asarray(adv)[:, 0], [1.5, 1.0, 0.0, 1.0, 1.0])
+    np.testing.assert_array_equal(np.asarray(targets)[:, 0], [1.75, 2.0, 0.5, 1.75, 2.0])
+
+
+def _brax_form(rewards, values, next_values, term, trunc, gamma, lam):
+    """Brax PPO's targets and advantages as its docs define them, in float64 one env at a time:
+    vs_t = v_t + m_t·(δ_t + γλ(1 − term_t)·(vs_{t+1} − v_{t+1})), with the truncation mask m and
+    the accumulation restarting after any episode end; advantage r_t + γ(1 − term_t)·vs_{t+1} − v_t,
+    times m_t, vs_{t+1} the λ-return of the next step (the bootstrap value after the last)."""
+    T, B = rewards.shape
+    vs, adv = np.zeros((T, B)), np.zeros((T, B))
+    for b in range(B):
+        for t in reversed(range(T)):
+            ends = term[t, b] or trunc[t, b] or t == T - 1
+            next_vs = float(next_values[t, b]) if ends else vs[t + 1, b]
+            next_v = float(next_values[t, b]) if ends else float(values[t + 1, b])
+            keep = 0.0 if term[t, b] else gamma
+            delta = (rewards[t, b] + keep * next_v - values[t, b]) * (1 - trunc[t, b])
+            acc = 0.0 if ends else vs[t + 1, b] - values[t + 1, b]
+            vs[t, b] = values[t, b] + delta + keep * lam * acc * (1 - trunc[t, b])
+            adv[t, b] = (rewards[t, b] + keep * next_vs - values[t, b]) * (1 - trunc[t, b])
+    return adv, vs
+
+
+@pytest.mark.parametrize("gamma, lam", [(0.97, 0.95), (0.5, 0.7)])
+def test_gae_brax_forms_match_their_definition(gamma, lam):
+    data = _random_rollout(3)
+    adv, targets = gae(*data, gamma, lam, trunc_bootstrap=0.0, next_target=1.0)
+    ref_adv, ref_targets = _brax_form(*data, gamma, lam)
+    np.testing.assert_allclose(np.asarray(adv), ref_adv, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(np.asarray(targets), ref_targets, rtol=1e-5, atol=1e-5)
+    # the defaults are GAE's, unchanged
+    base = gae(*data, gamma, lam)
+    again = gae(*data, gamma, lam, 1.0, 0.0)
+    np.testing.assert_array_equal(np.asarray(base[0]), np.asarray(again[0]))

@@ -68,6 +68,14 @@ def test_unroll_gae_matches_a_loop(length):
         next_v[-1] = boot[:, 0]
         whole, _ = advantages.gae(c["reward"], c["value"], next_v, c["termination"], c["truncation"], GAMMA, LAM)
         np.testing.assert_allclose(np.asarray(batch.advantage), np.asarray(whole).T.reshape(-1), rtol=1e-5, atol=1e-5)
+        # Brax PPO's advantage form and dropped truncations reach the loss's GAE too
+        brax_hp = HParams.make(gamma=GAMMA, gae_lambda=LAM, next_target=1.0, trunc_bootstrap=0.0)
+        _, brax = unroll_gae(u.value, jnp.asarray(boot.reshape(-1)), u, brax_hp)
+        adv, target = advantages.gae(c["reward"], c["value"], next_v, c["termination"], c["truncation"], GAMMA, LAM,
+                                     trunc_bootstrap=0.0, next_target=1.0)
+        np.testing.assert_allclose(np.asarray(brax.advantage), np.asarray(adv).T.reshape(-1), rtol=1e-5, atol=1e-5)
+        np.testing.assert_allclose(np.asarray(brax.target), np.asarray(target).T.reshape(-1), rtol=1e-5, atol=1e-5)
+        assert not np.allclose(np.asarray(brax.advantage), np.asarray(batch.advantage))
 
 
 def test_cut_unrolls_keeps_one_env_and_consecutive_steps():
