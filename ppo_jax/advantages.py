@@ -26,7 +26,9 @@ def gae(rewards, values, next_values, terminations, truncations, gamma, lam, tru
     def back(next_adv, xs):
         delta, done = xs
         adv = delta + gamma * lam * (1.0 - done) * next_adv
-        return adv, (adv, adv + next_target * (1.0 - lam) * gamma * (1.0 - done) * next_adv)
+        return adv, adv
 
-    _, (lambda_adv, advantages) = jax.lax.scan(back, jnp.zeros_like(deltas[0]), (deltas, dones), reverse=True)
+    _, lambda_adv = jax.lax.scan(back, jnp.zeros_like(deltas[0]), (deltas, dones), reverse=True)
+    next_adv = jnp.concatenate([lambda_adv[1:], jnp.zeros_like(lambda_adv[:1])])  # 0 after the last step
+    advantages = lambda_adv + next_target * (1.0 - lam) * gamma * (1.0 - dones) * next_adv
     return advantages, lambda_adv + values

@@ -49,7 +49,9 @@ def test_per_sample_gradients_average_to_the_minibatch_gradient(robust_trainer):
 @pytest.mark.slow
 def test_diagnostics_and_unused_per_sample_gradients_leave_training_unchanged(robust_runs):
     """The runs that do not use GMOM train as without the per-sample machinery, to float32
-    rounding: XLA fuses the larger program differently, which moves a sum's last bit."""
+    rounding: XLA fuses the larger program differently, which moves a sum's last bit. The policy
+    loss is a mean of O(1) terms that nearly cancel (|mean| ~ 1e-5), so its rounding is absolute:
+    measured up to 3.1e-8."""
     plain = make_trainer(BASE)
     keys = jax.random.split(jax.random.key(3), len(VARIANTS))
     same = np.array([0, 1, 3])  # PPO, PPO-NOCLIP, advantage clipping
@@ -59,8 +61,8 @@ def test_diagnostics_and_unused_per_sample_gradients_leave_training_unchanged(ro
                  robust_state.params, state.params)
     np.testing.assert_array_equal(np.asarray(robust_metrics["env_steps"])[same], ref["env_steps"])
     for name, values in ref.items():
-        np.testing.assert_allclose(np.asarray(robust_metrics[name])[same], values, rtol=1e-4, atol=1e-8,
-                                   err_msg=name)
+        np.testing.assert_allclose(np.asarray(robust_metrics[name])[same], values, rtol=1e-4,
+                                   atol=3e-7 if name == "policy_loss" else 1e-8, err_msg=name)
 
 
 def test_gmom_changes_the_updates(robust_runs):
