@@ -12,8 +12,9 @@ is the score. Then ppo_jax at `throughput.BRAX_CONFIGS[env]` with the same proto
 it is, `brax_like` with Brax's SiLU and constant reward scale 10, `brax_like_tanh` that and Brax's
 tanh-squashed Gaussian of state-dependent std, `brax_like_unroll` that and Brax's advantage,
 `Config.gae_unroll` at Brax's unroll length, `brax_like_all` that and Brax's LeCun init and Adam
-ε, `brax_like_adv` that and Brax's advantage form and dropped truncations) each count of `--seeds` vmapped in one program, trained in chunks of eval_every iterations so
-that every evaluation has a host-side time. For each:
+ε, `brax_like_adv` that and Brax's advantage form and dropped truncations) each count of
+`--seeds` vmapped in one program, trained in chunks of eval_every iterations so that every
+evaluation has a host-side time. For each:
   time_to_score_s         from the run's start (compile included) to the first evaluation at
                           or above the score; for vmapped seeds, per seed, the mean over seeds
                           and the last seed to get there;
@@ -100,27 +101,29 @@ def eval_grid(steps: int, evals: int, batch: int) -> tuple[int, int]:
     return every, -(-steps // (every * batch))
 
 
-def brax_run(env: str, steps: int, evals: int, tiny: bool, seed: int) -> dict:
-    """One Brax PPO run (Brax's `seed`) with its deterministic evaluation.
+def brax_settings(env: str, steps: int, evals: int, tiny: bool, seed: int) -> tuple[dict, int]:
+    """Brax PPO's train arguments with its deterministic evaluation, and the env steps it is given.
 
     Brax rounds its run up to whole evaluation intervals; it is given the grid of `eval_grid`
     (num_evals = chunks + 1, the first at step 0) so that it stops where ppo_jax does.
     """
-    name = env.removeprefix("brax_")
-    base = brax_ppo.SETTINGS.get(name, brax_ppo.SETTINGS["ant"])
+    base = brax_ppo.SETTINGS.get(env.removeprefix("brax_"), brax_ppo.SETTINGS["ant"])
     settings = {**base, "deterministic_eval": True, "num_eval_envs": 128, "episode_length": 1000,
                 **(TINY_BRAX if tiny else {}), "seed": seed}
     batch = settings["batch_size"] * settings["unroll_length"] * settings["num_minibatches"]
     every, chunks = eval_grid(steps, evals, batch)
-    return brax_ppo.run(name, chunks * every * batch, {**settings, "num_evals": chunks + 1})
+    return {**settings, "num_evals": chunks + 1}, chunks * every * batch
+
+
+def brax_run(env: str, steps: int, evals: int, tiny: bool, seed: int) -> dict:
+    """One Brax PPO run (Brax's `seed`) on ppo_jax's evaluation grid (`brax_settings`)."""
+    settings, total = brax_settings(env, steps, evals, tiny, seed)
+    return brax_ppo.run(env.removeprefix("brax_"), total, settings)
 
 
 def brax_summary(runs: list[dict]) -> dict:
     """Brax PPO's runs, all on one grid, as one row; the score is their mean final eval return."""
-    steps = [s for s, _ in runs[0]["curve"]]
-    if any([s for s, _ in r["curve"]] != steps for r in runs):
-        raise SystemExit("time_to_score: Brax PPO's runs were evaluated on different grids of steps; "
-                         "merge only runs of one --env, --steps and --evals")
+    steps = [s for s, _ in runs[0]["curve"]]  # one grid: `earlier` takes only runs of this call's
     returns = np.array([[ret for _, ret in r["curve"]] for r in runs])  # [runs, evals]
     times = np.array([r["times_s"] for r in runs])
     mean, score = returns.mean(axis=0), float(returns[:, -1].mean())
@@ -291,6 +294,9 @@ def earlier(paths: list[str], env: str, steps: int, evals: int, tiny: bool) -> t
         cards.add(old["device_kind"])
         b = old.get("brax_ppo")
         for run in ([] if b is None else b.get("runs", [b])):  # files before several Brax runs hold one
+            if run["steps"] != brax_settings(env, steps, evals, tiny, 0)[1]:
+                raise SystemExit(f"time_to_score: --resume {path}: its Brax PPO run was given {run['steps']:,} "
+                                 "steps, not ppo_jax's evaluation grid (a file from before Brax was given it)")
             if run["settings"]["seed"] in brax:  # GPU runs of one seed differ: a duplicate is not a new draw
                 print(f"time_to_score: Brax PPO seed {run['settings']['seed']} again in {path}: keeping this one")
             brax[run["settings"]["seed"]] = {k: run[k] for k in ("env", "steps", "wall_s", "steady_env_steps_per_s",

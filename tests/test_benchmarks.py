@@ -233,10 +233,11 @@ def test_brax_variants_configs_and_refusals():
             bench.main(argv)
 
 
-def _tts_piece(path, brax_seeds=(), ppo=(), card="NVIDIA H200"):
-    """A time_to_score.json of the tiny grid (2,000 steps, 3 evaluations) with made-up runs."""
+def _tts_piece(path, brax_seeds=(), ppo=(), card="NVIDIA H200", brax_steps=2880):
+    """A time_to_score.json of the tiny grid (2,000 steps, 3 evaluations) with made-up runs; Brax
+    PPO is given the grid's 2,880 steps (3 chunks of 6 iterations of 160)."""
     steps = [0, 1040, 2080]
-    brax = [{"env": "ant", "steps": 2080, "wall_s": 10.0 * s, "steady_env_steps_per_s": 1.0,
+    brax = [{"env": "ant", "steps": brax_steps, "wall_s": 10.0 * s, "steady_env_steps_per_s": 1.0,
              "final_eval_return": ret[-1], "curve": [list(p) for p in zip(steps, ret)],
              "times_s": [1.0, 2.0, 3.0], "settings": {"seed": s}} for s, ret in brax_seeds]
     rows = [{"variant": "brax_like_all", "seeds": len(ret[0]), "compile_s": 5.0, "wall_s": 9.0, "eval_s": 0.1,
@@ -266,8 +267,12 @@ def test_time_to_score_pieces_merge(tmp_path):
     assert row["time_to_score_s"] == {"per_seed": [8.0, 7.0], "mean_of_seeds": 8.0, "all_seeds": 8.0}
     assert row["steady_time_to_score_s"] == {"per_seed": [3.0, 2.0], "all_seeds": 3.0}
     assert "50.0 [-77.1, 177.1]" in (out / "time_to_score.md").read_text()  # Brax's two runs, t(1) interval
-    # refusals, before anything runs: another grid, another card, a bad seed list
+    assert tts.brax_settings("brax_ant", 2_000, 3, True, 1)[1] == 2880
+    # refusals, before anything runs: another grid, another card, a bad seed list, a Brax run not
+    # on ppo_jax's grid
+    old_grid = _tts_piece(tmp_path / "d.json", brax_seeds=[(1, [0.0, 1.0, 2.0])], brax_steps=2000)
     for argv, says in ((["--tiny", "--resume", a], "ran env, steps, evals, tiny"),
+                       (["--tiny", "--evals", "3", "--resume", old_grid], "not ppo_jax's evaluation grid"),
                        (["--tiny", "--evals", "3", "--resume", a, "--resume",
                          _tts_piece(tmp_path / "c.json", card="NVIDIA H100 80GB HBM3")], "different cards"),
                        (["--tiny", "--evals", "3", "--resume", a, "--brax-seeds", "1,2,3"], "this card is"),
