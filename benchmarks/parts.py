@@ -33,10 +33,10 @@ PARTS: dict[str, Part] = {
                      (Step("brax_ppo", ("--env", "ant"), "ant"), Step("brax_ppo", ("--env", "humanoid"), "humanoid"))),
     "time_to_score": Part("wall-clock to Brax PPO's 20M-step deterministic eval return (3 Brax PPO runs), against ppo_jax "
                           "with 1, 3 and 8 seeds vmapped at the Brax config, with Brax's SiLU and reward scale, and with "
-                          "its tanh-squashed Gaussian too, with its advantage over unrolls too, and with its LeCun init and Adam ε too, with its advantage form and dropped truncations too, "
+                          "its tanh-squashed Gaussian too, with its advantage over unrolls too, and with its LeCun init and Adam ε too, with its advantage form and dropped truncations too, and with its observation statistics too, "
                           "Ant and Humanoid; returns at 5M, 10M, 20M steps",
                           tuple(Step("time_to_score", ("--env", f"brax_{t}", "--brax-seeds", "1,2,3",
-                                                        "--variants", "brax_config,brax_like,brax_like_tanh,brax_like_unroll,brax_like_all,brax_like_adv"), t)
+                                                        "--variants", "brax_config,brax_like,brax_like_tanh,brax_like_unroll,brax_like_all,brax_like_adv,brax_like_norm"), t)
                                 for t in ("ant", "humanoid"))),
     "sweep": Part("the classic-config sweep of 64 and 256 vmapped runs on brax_hopper against raw physics",
                   (Step("throughput", ("--parts", "sweep", "--sweep-runs", "64,256", "--sweep-iterations", "4")),)),

@@ -12,7 +12,8 @@ is the score. Then ppo_jax at `throughput.BRAX_CONFIGS[env]` with the same proto
 it is, `brax_like` with Brax's SiLU and constant reward scale 10, `brax_like_tanh` that and Brax's
 tanh-squashed Gaussian of state-dependent std, `brax_like_unroll` that and Brax's advantage,
 `Config.gae_unroll` at Brax's unroll length, `brax_like_all` that and Brax's LeCun init and Adam
-ε, `brax_like_adv` that and Brax's advantage form and dropped truncations) each count of
+ε, `brax_like_adv` that and Brax's advantage form and dropped truncations, `brax_like_norm`
+that and Brax's observation statistics, updated before the losses and unclipped) each count of
 `--seeds` vmapped in one program, trained in chunks of eval_every iterations so that every
 evaluation has a host-side time. For each:
   time_to_score_s         from the run's start (compile included) to the first evaluation at
@@ -66,6 +67,10 @@ VARIANTS = {  # (Config, HParams) over BRAX_CONFIGS[env]'s (docs/brax_ppo.md say
     # and Brax's advantage form, from the next step's λ-return, and its truncated steps dropped
     "brax_like_adv": ({"action_dist": "tanh_gaussian", "gae_unroll": None},
                       {**_BRAX_LIKE, "ortho_init": 0.0, "adam_eps": 1e-8, "next_target": 1.0, "trunc_bootstrap": 0.0}),
+    # and Brax's observation statistics: updated with the rollout before its losses, unclipped
+    "brax_like_norm": ({"action_dist": "tanh_gaussian", "gae_unroll": None},
+                       {**_BRAX_LIKE, "ortho_init": 0.0, "adam_eps": 1e-8, "next_target": 1.0, "trunc_bootstrap": 0.0,
+                        "obs_stats_first": 1.0, "obs_clip": float("inf")}),
 }
 TINY_PPO = dict(num_envs=16, num_steps=10, num_minibatches=4, num_epochs=2, hidden_sizes=(32, 32),
                 critic_hidden_sizes=(32, 32), eval_envs=8, eval_steps=50)

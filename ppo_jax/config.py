@@ -179,7 +179,11 @@ FIELDS: tuple[Field, ...] = (
     Field("max_grad_norm", 0.5, lambda v: v > 0, "> 0", "the global gradient norm clip_grad clips to"),
     _switch("clip_value", 0.0, "1: value loss clipped to ±clip_eps around the old value"),
     _switch("norm_adv", 1.0, "1: advantages normalized per minibatch"),
-    _switch("norm_obs", 0.0, "1: observations normalized by running mean/var, clipped to ±10"),
+    _switch("norm_obs", 0.0, "1: observations normalized by running mean/var, clipped to ±obs_clip"),
+    Field("obs_clip", 10.0, lambda v: v > 0, "> 0, or inf (off)",
+          "normalized observations clipped to ±obs_clip; inf: unclipped, as Brax PPO's"),
+    _switch("obs_stats_first", 0.0, "1: the losses see the observation statistics updated with this "
+            "rollout, as Brax PPO's (0: the rollout's own, so the log-ratio starts at 0)"),
     _switch("scale_reward", 0.0, "1: rewards divided by the running std of the discounted return, ±10"),
     Field("reward_scale", 1.0, lambda v: v > 0, "> 0",
           "rewards multiplied by this constant (after scale_reward), as Brax's reward_scaling"),

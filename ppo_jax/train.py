@@ -141,7 +141,7 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
                           iteration=jnp.zeros((), jnp.int32))
 
     def policy(state, obs, hp):
-        return nets.policy(state.params, normalize.normalize(state.obs_stats, obs, hp.norm_obs), hp)
+        return nets.policy(state.params, normalize.normalize(state.obs_stats, obs, hp.norm_obs, hp.obs_clip), hp)
 
     def greedy(state, obs, hp):
         return evaluation.greedy_action(policy(state, obs, hp), env.discrete, env.action_low, env.action_high,
@@ -168,7 +168,7 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
     def step(state: TrainState, hp):
         key, k_roll, k_update = jax.random.split(state.key, 3)
         params = state.params
-        norm = lambda x: normalize.normalize(state.obs_stats, x, hp.norm_obs)
+        norm = lambda x: normalize.normalize(state.obs_stats, x, hp.norm_obs, hp.obs_clip)
         if config.sde_every:
             act = lambda obs, weights: nets.explore(params, norm(obs), hp, weights)
         else:
@@ -176,8 +176,11 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
         (env_state, returns), traj = rollout(
             env, act, state.env_state, state.returns, k_roll, config.num_steps, hp.gamma, axis_name,
             config.sde_every, (nets.sde_features, env.action_size), nets.squash)
-        obs, final_obs = norm(traj.obs), norm(traj.final_obs)
         obs_stats = normalize.update(state.obs_stats, traj.obs.reshape(-1, env.observation_size), axis_name)
+        # the losses' observations: by the statistics that acted, or by those updated with them (Brax's)
+        newer = lambda x: normalize.normalize(obs_stats, x, hp.norm_obs, hp.obs_clip)
+        loss_norm = lambda x: jnp.where(hp.obs_stats_first > 0, newer(x), norm(x))
+        obs, final_obs = loss_norm(traj.obs), loss_norm(traj.final_obs)
         return_stats = normalize.update(state.return_stats, traj.disc_return.reshape(-1), axis_name)
         rewards = normalize.scale_rewards(return_stats, traj.reward, hp.scale_reward, hp.reward_scale)
 

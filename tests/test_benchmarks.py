@@ -214,6 +214,8 @@ def test_time_to_score_helpers_and_variants():
         assert every == unroll and float(every_hp.ortho_init) == 0.0 and float(every_hp.adam_eps) == np.float32(1e-8)
         adv, adv_hp = tts.ppo_config(env, 20_000_000, 21, False, "brax_like_adv")
         assert adv == every and adv_hp.to_json() == {**every_hp.to_json(), "next_target": 1.0, "trunc_bootstrap": 0.0}
+        norm, norm_hp = tts.ppo_config(env, 20_000_000, 21, False, "brax_like_norm")
+        assert norm == adv and norm_hp.to_json() == {**adv_hp.to_json(), "obs_stats_first": 1.0, "obs_clip": None}
     with pytest.raises(SystemExit):
         tts.main(["--tiny", "--variants", "brax_config,brax_likeness"])
 
