@@ -18,6 +18,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
+import envs
 from benchmarks.throughput import BRAX_CONFIGS
 from experiments.files import library_versions, write_atomic
 from experiments.preflight import strict_json
@@ -57,6 +58,7 @@ def main(argv=None) -> int:
     ap.add_argument("--devices", type=int, default=None, help="how many of the visible devices (default all)")
     ap.add_argument("--out", type=Path, default=Path(os.environ.get("OUT", "runs/benchmarks")))
     args = ap.parse_args(argv)
+    envs.configure_xla()  # before jax.device_count() starts JAX: XLA reads its flags once
     if args.devices is not None and not 1 <= args.devices <= jax.device_count():
         ap.error(f"--devices={args.devices} is not in [1, {jax.device_count()}] (the visible devices)")
     row = large_run(args.env, args.envs, args.steps, args.devices)

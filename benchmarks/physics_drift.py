@@ -119,6 +119,7 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=250)
     ap.add_argument("--out", type=Path, default=Path("runs/physics_drift"))
     args = ap.parse_args(argv)
+    envs.configure_xla()  # before JAX starts: the CPU compiler's loop emitter (envs/__init__.py)
     for flag in ("episodes", "steps"):
         if getattr(args, flag) < 1:
             ap.error(f"--{flag} must be >= 1, got {getattr(args, flag)}")

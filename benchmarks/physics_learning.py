@@ -131,6 +131,8 @@ def main(argv=None) -> int:
     import envs
     from experiments import plan
 
+    envs.configure_xla()  # before the checks below start JAX: XLA reads its flags once
+
     for t in args.tasks:
         try:
             envs.check_physics(t, "fast")
