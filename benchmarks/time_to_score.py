@@ -2,7 +2,7 @@
 
     python -m benchmarks.time_to_score [--env brax_ant] [--steps 20000000] [--seeds 1,3,8]
                                        [--variants brax_config] [--brax-seeds 1] [--evals 21]
-                                       [--resume JSON ...] [--tiny] [--out DIR]
+                                       [--resume JSON ...] [--max-seconds S] [--tiny] [--out DIR]
 
 Brax PPO runs first, once per `--brax-seeds` seed, with its deterministic evaluation
 (`deterministic_eval=True`, 128 envs, 1000 steps) about `--evals` times, on the same grid of env
@@ -24,7 +24,9 @@ evaluation has a host-side time. For each:
   eval_s                  one evaluation alone (ppo_jax; timed apart after training), so the
                           evaluations' share of the wall-clock can be taken out.
 Writes time_to_score.json and time_to_score.md to --out after every run, so a call cut short
-keeps the runs it finished. A study longer than one call goes in pieces: `--resume` an earlier
+keeps the runs it finished; `--max-seconds S` starts only the runs expected to end within S
+seconds (the slowest earlier run of the kind, 10% over; one with no estimate only as the call's
+first) and lists the rest. A study longer than one call goes in pieces: `--resume` an earlier
 time_to_score.json (same task, steps and evals, same card) and only the runs it lacks are made;
 `--brax-seeds none` or `--variants none` leaves one side out of a piece, and resuming several
 files with nothing left to run merges them, anywhere. `--tiny` shrinks every setting (2,000 steps
@@ -162,7 +164,7 @@ def ppo_config(env: str, steps: int, evals: int, tiny: bool, variant: str = "bra
 
 def ppo_row(cfg: Config, hp: HParams, seeds: int, variant: str = "brax_config") -> dict:
     """ppo_jax's `seeds` runs vmapped, in chunks of eval_every iterations, timed per chunk."""
-    t0 = time.perf_counter()
+    start = t0 = time.perf_counter()
     trainer = make_trainer(cfg)
     setup_s = time.perf_counter() - t0
     hps = stack([hp] * seeds)
@@ -183,11 +185,12 @@ def ppo_row(cfg: Config, hp: HParams, seeds: int, variant: str = "brax_config") 
     returns = np.stack(returns)  # [evals, seeds]
     times = np.asarray(times)
     mean = returns.mean(axis=1)
+    eval_s = eval_seconds(trainer, state, hps, cfg)
     return {"variant": variant, "action_dist": cfg.action_dist, "hparams": hp.to_json(), "seeds": seeds,
             "setup_s": setup_s, "compile_s": compile_s, "wall_s": wall_s,
             "steady_env_steps_per_s": seeds * (steps[-1] - steps[0]) / max(times[-1] - times[0], 1e-9)
             if len(steps) > 1 else None,
-            "eval_s": eval_seconds(trainer, state, hps, cfg), "evaluations": len(steps),
+            "eval_s": eval_s, "total_s": time.perf_counter() - start, "evaluations": len(steps),
             "returns_at": returns_at(steps, mean, MILESTONES),
             "final_eval_return": {"mean": float(mean[-1]), "per_seed": returns[-1].tolist()},
             "curve": {"steps": steps, "times_s": times.tolist(), "eval_return": returns.tolist()}}
@@ -314,6 +317,27 @@ def earlier(paths: list[str], env: str, steps: int, evals: int, tiny: bool) -> t
     return brax, ppo, cards.pop() if cards else None
 
 
+def expected_seconds(piece, brax: dict, ppo: dict) -> float | None:
+    """A piece's likely wall-clock from the runs so far, 10% over: ("brax", seed) as the slowest
+    Brax PPO run, (variant, seeds) as the slowest ppo_jax row of that many seeds, from its setup
+    to its timed evaluation (rows written before `total_s`: a minute for that evaluation's
+    compile); None where no such run exists yet."""
+    if piece[0] == "brax":
+        walls = [r["wall_s"] for r in brax.values()]
+    else:
+        walls = [r.get("total_s", r["setup_s"] + r["wall_s"] + 60.0) for r in ppo.values() if r["seeds"] == piece[1]]
+    return 1.1 * max(walls) if walls else None
+
+
+def fits(piece, brax: dict, ppo: dict, left: float | None, first: bool) -> bool:
+    """Whether a piece starts with `left` seconds of the budget to go (None: no budget). A piece
+    with no estimate starts only as a call's first, so that every call moves the study on."""
+    if left is None:
+        return True
+    need = expected_seconds(piece, brax, ppo)
+    return first if need is None else need <= left
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--env", default="brax_ant", help="a Brax task of ours: brax_ant, brax_humanoid, brax_hopper, ...")
@@ -325,6 +349,9 @@ def main(argv=None) -> int:
     p.add_argument("--resume", action="append", default=[], metavar="JSON",
                    help="an earlier time_to_score.json of this task and grid: its runs are kept, only the "
                         "missing ones run (repeat to merge several)")
+    p.add_argument("--max-seconds", type=float, default=None,
+                   help="start only the runs expected to end within this many seconds (from the earlier runs' "
+                        "wall-clock); the rest are listed for the next call, which --resume's this one's JSON")
     p.add_argument("--tiny", action="store_true", help="tiny settings for a CPU smoke run")
     p.add_argument("--out", default=os.environ.get("OUT") or "runs/benchmarks")
     a = p.parse_args(argv)
@@ -333,6 +360,8 @@ def main(argv=None) -> int:
         p.error(f"--env {a.env}: needs one of Brax's tasks (brax_ant, brax_humanoid, ...), which Brax PPO also runs")
     if a.steps < 1 or a.evals < 2:
         p.error(f"--steps must be >= 1 and --evals >= 2, got {a.steps} and {a.evals}")
+    if a.max_seconds is not None and not a.max_seconds > 0:
+        p.error(f"--max-seconds must be > 0, got {a.max_seconds}")
     seeds = _counts(a.seeds, "--seeds", 1)
     brax_seeds = _counts(a.brax_seeds, "--brax-seeds", 0)
     variants = [] if a.variants == "none" else a.variants.split(",")
@@ -365,17 +394,31 @@ def main(argv=None) -> int:
         write_atomic(out / "time_to_score.md", _markdown(result))
 
     save()
-    for s in todo_brax:
-        brax[s] = brax_run(a.env, a.steps, a.evals, a.tiny, s)
-        print(f"BRAX_PPO seed {s}: final eval return {brax[s]['final_eval_return']:.1f} in {brax[s]['wall_s']:.1f} s",
-              flush=True)
-        save()
-    for variant, n in todo_ppo:
-        ppo[(variant, n)] = r = ppo_row(*configs[variant], n, variant)
-        print(f"PPO_JAX {variant} × {n}: final eval return {_final(r['final_eval_return']['per_seed'])} in "
-              f"{r['wall_s']:.1f} s (compile {r['compile_s']:.1f} s, one evaluation {r['eval_s']:.3f} s)", flush=True)
+    deadline = None if a.max_seconds is None else time.perf_counter() + a.max_seconds
+    pieces, ran, left_over = [("brax", s) for s in todo_brax] + todo_ppo, 0, []
+    for piece in pieces:
+        left = None if deadline is None else deadline - time.perf_counter()
+        if not fits(piece, brax, ppo, left, first=ran == 0):
+            left_over.append(piece)  # a later, shorter piece may still fit
+            continue
+        ran += 1
+        if piece[0] == "brax":
+            s = piece[1]
+            brax[s] = brax_run(a.env, a.steps, a.evals, a.tiny, s)
+            print(f"BRAX_PPO seed {s}: final eval return {brax[s]['final_eval_return']:.1f} in "
+                  f"{brax[s]['wall_s']:.1f} s", flush=True)
+        else:
+            variant, n = piece
+            ppo[piece] = r = ppo_row(*configs[variant], n, variant)
+            print(f"PPO_JAX {variant} × {n}: final eval return {_final(r['final_eval_return']['per_seed'])} in "
+                  f"{r['wall_s']:.1f} s (compile {r['compile_s']:.1f} s, one evaluation {r['eval_s']:.3f} s)",
+                  flush=True)
         save()
     print(_markdown(result))
+    if left_over:
+        names = ", ".join(f"Brax PPO seed {x}" if kind == "brax" else f"ppo_jax {kind} × {x}" for kind, x in left_over)
+        print(f"partial: not started within --max-seconds: {names}; run the command again with "
+              f"--resume {out / 'time_to_score.json'}")
     return 0
 
 

@@ -5,6 +5,7 @@ import importlib
 import json
 import math
 
+import jax
 import numpy as np
 import pytest
 
@@ -242,13 +243,41 @@ def _tts_piece(path, brax_seeds=(), ppo=(), card="NVIDIA H200", brax_steps=2880)
     brax = [{"env": "ant", "steps": brax_steps, "wall_s": 10.0 * s, "steady_env_steps_per_s": 1.0,
              "final_eval_return": ret[-1], "curve": [list(p) for p in zip(steps, ret)],
              "times_s": [1.0, 2.0, 3.0], "settings": {"seed": s}} for s, ret in brax_seeds]
-    rows = [{"variant": "brax_like_all", "seeds": len(ret[0]), "compile_s": 5.0, "wall_s": 9.0, "eval_s": 0.1,
+    rows = [{"variant": "brax_like_all", "seeds": len(ret[0]), "setup_s": 1.0, "compile_s": 5.0, "wall_s": 9.0, "eval_s": 0.1,
              "returns_at": {}, "final_eval_return": {"mean": float(np.mean(ret[-1])), "per_seed": ret[-1]},
              "curve": {"steps": steps[1:] + [3120], "times_s": [6.0, 7.0, 8.0], "eval_return": ret}} for ret in ppo]
     doc = {"env": "brax_ant", "device_kind": card, "args": {"steps": 2000, "evals": 3, "tiny": True},
            "brax_ppo": {"runs": brax} if brax else None, "ppo_jax": rows}
     path.write_text(json.dumps(doc))
     return str(path)
+
+
+def test_time_to_score_budget_starts_only_the_runs_that_fit(tmp_path, capsys):
+    tts = importlib.import_module("benchmarks.time_to_score")
+    brax = {1: {"wall_s": 100.0}, 2: {"wall_s": 120.0}}
+    ppo = {("brax_like_all", 3): {"seeds": 3, "setup_s": 2.0, "wall_s": 150.0, "total_s": 200.0},
+           ("brax_like_adv", 1): {"seeds": 1, "setup_s": 1.0, "wall_s": 50.0}}  # a row from before total_s
+    assert tts.expected_seconds(("brax", 3), brax, ppo) == pytest.approx(132.0)  # the slowest, 10% over
+    assert tts.expected_seconds(("brax_like_norm", 3), brax, ppo) == pytest.approx(220.0)
+    assert tts.expected_seconds(("brax_like_norm", 1), brax, ppo) == pytest.approx(1.1 * (1.0 + 50.0 + 60.0))
+    assert tts.expected_seconds(("brax_like_norm", 8), brax, ppo) is None
+    assert tts.fits(("brax", 3), brax, ppo, 140.0, first=False)
+    assert not tts.fits(("brax", 3), brax, ppo, 130.0, first=True)
+    # no estimate: only as a call's first run; no budget: everything
+    assert tts.fits(("brax_like_norm", 8), brax, ppo, 1.0, first=True)
+    assert not tts.fits(("brax_like_norm", 8), brax, ppo, 1e6, first=False)
+    assert tts.fits(("brax", 3), {}, {}, None, first=False)
+    # a piece on this card: Brax seed 2 (11 s expected from seed 1's 10 s) does not fit in 5 s,
+    # so nothing runs, the earlier run is kept and the rest is listed
+    here = jax.devices()[0].device_kind
+    a = _tts_piece(tmp_path / "a.json", brax_seeds=[(1, [0.0, 30.0, 40.0])], card=here)
+    out = tmp_path / "next"
+    assert tts.main(["--tiny", "--evals", "3", "--brax-seeds", "1,2", "--variants", "none", "--max-seconds", "5",
+                     "--resume", a, "--out", str(out)]) == 0
+    assert "partial: not started within --max-seconds: Brax PPO seed 2" in capsys.readouterr().out
+    assert json.loads((out / "time_to_score.json").read_text())["brax_ppo"]["seeds"] == [1]
+    with pytest.raises(SystemExit):
+        tts.main(["--tiny", "--max-seconds", "0", "--out", str(out)])
 
 
 def test_time_to_score_pieces_merge(tmp_path):
