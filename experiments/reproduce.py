@@ -5,6 +5,8 @@ run on another, fresh machine. It is split into pieces, one per task, each a swe
 `<root>/NAME/pieces/<task>` written with `--save-state`. A call continues the PARTIAL pieces
 and starts new ones, in order, within the budget (compile included, by the sweep's
 `--max-seconds`), then merges the finished pieces into `<root>/NAME/merged` (experiments.merge).
+`--tasks a,b` runs only those tasks' pieces, so that a CPU can take a study's cheap tasks and
+a GPU the rest, the same folder carried between them.
 What a call does is on disk when it ends, and a killed call leaves the last periodic save of
 its piece, so every call moves the study on from whatever state it finds. `--status` prints
 each piece's progress without running anything.
@@ -159,15 +161,30 @@ def merge_finished(name: str, root: Path) -> Path | None:
     return out
 
 
-def advance(name: str, budget: float, root: Path, clock=time.perf_counter) -> int:
-    """Run the study's next unfinished pieces within `budget` seconds, then merge; an exit code.
+def chosen(name: str, root: Path, tasks: list[str] | None) -> list[Piece]:
+    """The pieces a call may run: all of the study's, or those of `tasks` in the study's order
+    (ValueError naming a task the study does not have)."""
+    ps = pieces(name, root)
+    if tasks is None:
+        return ps
+    known = [p.env for p in ps]
+    bad = [t for t in tasks if t not in known]
+    if bad:
+        raise ValueError(f"--tasks {','.join(tasks)}: {', '.join(bad)} not a task of {name}; its tasks: "
+                         f"{', '.join(known)}")
+    return [p for p in ps if p.env in tasks]
+
+
+def advance(name: str, budget: float, root: Path, clock=time.perf_counter, tasks: list[str] | None = None) -> int:
+    """Run the study's next unfinished pieces (of `tasks` only, if given) within `budget`
+    seconds, then merge every finished piece; an exit code.
 
     The first piece of a call always moves on by a chunk at least (as a sweep's first chunk
     always runs); a piece after it starts only if what is left of the budget covers the compile
     and one chunk of the piece before it.
     """
     start, need = clock(), None
-    for piece in pieces(name, root):
+    for piece in chosen(name, root, tasks):
         if piece.status() == "done":
             continue
         left = budget - (clock() - start)
@@ -195,6 +212,8 @@ def _parse(argv):
                    help="wall-clock seconds to train in, compiles included (not with --status)")
     p.add_argument("--root", type=Path, default=DEFAULT_ROOT, help=f"where studies live (default {DEFAULT_ROOT})")
     p.add_argument("--status", action="store_true", help="print each piece's progress and run nothing")
+    p.add_argument("--tasks", metavar="TASK,TASK", type=lambda text: [t for t in text.split(",") if t],
+                   help="run only these tasks' pieces (e.g. the cheap ones on a CPU); every finished one is merged")
     return p.parse_args(argv)
 
 
@@ -202,14 +221,14 @@ def main(argv=None) -> int:
     backend.configure_xla()  # before JAX starts: the pieces' programs read the flags once
     args = _parse(sys.argv[1:] if argv is None else list(argv))
     try:
-        study_of(args.name)
+        chosen(args.name, args.root, args.tasks)  # the study and its tasks, before anything runs
         if not args.status and (args.budget is None or not (math.isfinite(args.budget) and args.budget > 0)):
             raise ValueError(f"--budget {args.budget:g}: give seconds > 0" if args.budget is not None
                              else "give --budget SECONDS (or --status)")
         if args.status:
             print(status_text(args.name, args.root))
             return 0
-        return advance(args.name, args.budget, args.root)
+        return advance(args.name, args.budget, args.root, tasks=args.tasks)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

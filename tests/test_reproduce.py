@@ -45,6 +45,14 @@ def test_a_study_goes_piece_by_piece_to_the_uninterrupted_numbers(tmp_path, caps
     assert all(line.endswith("8/8 iterations") for line in out.splitlines()[1:])
 
 
+def test_tasks_runs_only_those_pieces_and_merges_what_is_done(tmp_path, capsys, no_plots):
+    root = tmp_path / "studies"
+    assert reproduce.main(["smoke", "--budget", "600", "--tasks", "acrobot", "--root", str(root)]) == 0
+    cartpole, acrobot = reproduce.pieces("smoke", root)
+    assert (cartpole.status(), acrobot.status()) == ("not started", "done")
+    assert load_run_folder(root / "smoke" / "merged")["config"]["envs"] == ["acrobot"]
+
+
 def test_status_of_a_study_not_started(tmp_path, capsys):
     assert reproduce.main(["smoke", "--status", "--root", str(tmp_path)]) == 0
     out = capsys.readouterr().out.splitlines()
@@ -59,6 +67,8 @@ def test_status_of_a_study_not_started(tmp_path, capsys):
     (["smoke", "--budget", "-3"], "--budget -3: give seconds > 0"),
     (["smoke", "--budget", "nan"], "--budget nan: give seconds > 0"),
     (["smoke"], "give --budget SECONDS (or --status)"),
+    (["smoke", "--budget", "5", "--tasks", "acrobot,hopper"],
+     "--tasks acrobot,hopper: hopper not a task of smoke; its tasks: cartpole, acrobot"),
 ])
 def test_bad_name_or_budget_is_one_line(tmp_path, capsys, argv, message):
     assert reproduce.main([*argv, "--root", str(tmp_path)]) == 2
