@@ -143,13 +143,15 @@ class Config:
 
 
 class Field(NamedTuple):
-    """One hyperparameter: its default, a check on concrete values, what is allowed, its meaning."""
+    """One hyperparameter: its default, a check on concrete values, what is allowed, its meaning,
+    and whether inf is a setting (written None in JSON)."""
 
     name: str
     default: float
     check: Callable[[np.ndarray], np.ndarray]
     allowed: str
     meaning: str
+    inf_ok: bool = False
 
 
 def _switch(name: str, default: float, meaning: str) -> Field:
@@ -168,7 +170,7 @@ FIELDS: tuple[Field, ...] = (
     _switch("anneal_lr", 1.0, "1: both step sizes decay linearly to 0 over training (per iteration)"),
     Field("epochs", np.inf, _epochs_ok,
           "a whole number >= 1 and <= Config.num_epochs, or inf (every epoch the program runs)",
-          "the epoch budget K; the program runs Config.num_epochs epochs and masks those from K on"),
+          "the epoch budget K; the program runs Config.num_epochs epochs and masks those from K on", inf_ok=True),
     Field("clip_eps", 0.2, lambda v: v >= 0, ">= 0", "the ratio clip ε"),
     _switch("clip_surrogate", 1.0, "0 turns the clipped surrogate into r·A"),
     Field("gamma", 0.99, lambda v: (v >= 0) & (v <= 1), "in [0, 1]", "the discount γ"),
@@ -181,7 +183,7 @@ FIELDS: tuple[Field, ...] = (
     _switch("norm_adv", 1.0, "1: advantages normalized per minibatch"),
     _switch("norm_obs", 0.0, "1: observations normalized by running mean/var, clipped to ±obs_clip"),
     Field("obs_clip", 10.0, lambda v: v > 0, "> 0, or inf (off)",
-          "normalized observations clipped to ±obs_clip; inf: unclipped, as Brax PPO's"),
+          "normalized observations clipped to ±obs_clip; inf: unclipped, as Brax PPO's", inf_ok=True),
     _switch("obs_stats_first", 0.0, "1: the losses see the observation statistics updated with this "
             "rollout, as Brax PPO's (0: the rollout's own, so the log-ratio starts at 0)"),
     _switch("scale_reward", 0.0, "1: rewards divided by the running std of the discounted return, ±10"),
@@ -204,7 +206,7 @@ FIELDS: tuple[Field, ...] = (
     Field("log_std_init", 0.0, np.isfinite, "a finite number",
           "the Gaussian policy's initial log-std (with Config.sde_every: of gSDE's noise weights)"),
     Field("adv_clip", np.inf, lambda v: v > 0, "> 0, or inf (off)",
-          "advantages (after normalization) clipped to ±adv_clip; inf: off"),
+          "advantages (after normalization) clipped to ±adv_clip; inf: off", inf_ok=True),
     Field("adam_eps", 1e-5, lambda v: v > 0, "> 0", "Adam's ε of both optimizers (Brax PPO's: optax's 1e-8)"),
     _switch("trunc_bootstrap", 1.0, "1: a truncated step bootstrapped from V(final obs); 0: its δ zeroed, "
             "as Brax PPO's, so it adds nothing to the losses"),
@@ -225,10 +227,10 @@ def _docstring() -> str:
 
 
 def _decode(name: str, value):
-    """`value` with None read as inf, for the fields whose default is inf (per run when a list)."""
-    if not np.isposinf(_BY_NAME[name].default):
+    """`value` with None read as inf, for the fields where inf is a setting (per run when a list)."""
+    if not _BY_NAME[name].inf_ok:
         if value is None or (isinstance(value, (list, tuple)) and None in value):
-            inf_fields = [f.name for f in FIELDS if np.isposinf(f.default)]
+            inf_fields = [f.name for f in FIELDS if f.inf_ok]
             raise ValueError(f"HParams.{name}=None is not allowed; None (inf) is for {inf_fields} only")
         return value
     if value is None:
@@ -248,7 +250,8 @@ class HParams:
     def make(cls, **values) -> "HParams":
         """Defaults overridden by `values`, as float32 arrays; unknown names raise.
 
-        None (or None in a list of per-run values) stands for inf where the default is inf.
+        None (or None in a list of per-run values) stands for inf where inf is a setting
+        (epochs, adv_clip, obs_clip).
         """
         unknown = sorted(set(values) - set(_BY_NAME))
         static = [k for k in unknown if k in {f.name for f in dataclasses.fields(Config)}]

@@ -121,9 +121,12 @@ def test_to_json_writes_inf_as_null_and_make_reads_it_back():
     assert HParams.make(**stacked).epochs.tolist() == [float("inf"), 3.0]
 
 
-def test_none_only_for_fields_whose_default_is_inf():
-    with pytest.raises(ValueError, match=r"HParams\.lr=None is not allowed.*\['epochs', 'adv_clip'\]"):
+def test_none_only_for_fields_where_inf_is_a_setting():
+    with pytest.raises(ValueError, match=r"HParams\.lr=None is not allowed.*\['epochs', 'obs_clip', 'adv_clip'\]"):
         HParams.make(lr=None)
+    # obs_clip's default is finite; its inf (Brax's unclipped observations) reads back from JSON
+    d = HParams.make(obs_clip=float("inf")).to_json()
+    assert d["obs_clip"] is None and float(HParams.make(**d).obs_clip) == float("inf")
 
 
 def test_requires_names_the_optional_package():
