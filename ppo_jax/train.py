@@ -178,8 +178,9 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
             config.sde_every, (nets.sde_features, env.action_size), nets.squash)
         obs_stats = normalize.update(state.obs_stats, traj.obs.reshape(-1, env.observation_size), axis_name)
         # the losses' observations: by the statistics that acted, or by those updated with them (Brax's)
-        newer = lambda x: normalize.normalize(obs_stats, x, hp.norm_obs, hp.obs_clip)
-        loss_norm = lambda x: jnp.where(hp.obs_stats_first > 0, newer(x), norm(x))
+        loss_stats = jax.tree.map(lambda new, old: jnp.where(hp.obs_stats_first > 0, new, old),
+                                  obs_stats, state.obs_stats)
+        loss_norm = lambda x: normalize.normalize(loss_stats, x, hp.norm_obs, hp.obs_clip)
         obs, final_obs = loss_norm(traj.obs), loss_norm(traj.final_obs)
         return_stats = normalize.update(state.return_stats, traj.disc_return.reshape(-1), axis_name)
         rewards = normalize.scale_rewards(return_stats, traj.reward, hp.scale_reward, hp.reward_scale)
