@@ -2,7 +2,7 @@
 
     python -m benchmarks.iteration_flops [--env brax_ant] [--train-rate R --raw-rate P] [--out DIR]
 
-For Brax PPO's config of `--env` (`throughput.BRAX_CONFIGS`), each part below is lowered and
+For Brax PPO's config of `--env` (`brax_config.BRAX_CONFIGS`), each part below is lowered and
 compiled on its own on this machine, and XLA's HLO cost analysis counts its FLOPs. The counts
 are of the program's operations, so they hold on any device. Bytes differ with each backend's
 fusion and are not reported. Loop bodies are counted once by XLA, so each part is one
@@ -33,7 +33,7 @@ from experiments.preflight import strict_json
 import jax
 import jax.numpy as jnp
 
-from benchmarks.throughput import BRAX_CONFIGS  # noqa: E402
+from benchmarks.brax_config import BRAX_CONFIGS  # noqa: E402
 
 import envs  # noqa: E402
 from experiments.files import library_versions, write_atomic  # noqa: E402

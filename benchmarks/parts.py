@@ -20,14 +20,14 @@ class Part(NamedTuple):
 
 
 PARTS: dict[str, Part] = {
-    "ant": Part("one Ant run at Brax's config, 20M steps: steady env steps/s, share of raw physics, end to end",
+    "ant": Part("one Ant run at Brax's config with Brax PPO's choices (brax_like_norm), 20M steps: steady env steps/s, share of raw physics, end to end",
                 (Step("throughput", ("--parts", "raw,train", "--train-envs", "brax_ant", "--steps", "20000000")),)),
-    "humanoid": Part("one Humanoid run at Brax's config, 20M steps: steady env steps/s, share of raw physics, end to end",
+    "humanoid": Part("one Humanoid run at Brax's config with Brax PPO's choices (brax_like_norm), 20M steps: steady env steps/s, share of raw physics, end to end",
                      (Step("throughput", ("--parts", "raw,train", "--train-envs", "brax_humanoid", "--steps", "20000000")),)),
     "ant_cache": Part("Ant's 20M steps with the programs loaded from the compile cache (run twice: cold, then warm)",
                       (Step("throughput", ("--parts", "train", "--train-envs", "brax_ant", "--cache-dir", "{tmp}/xla-cache"), "cold"),
                        Step("throughput", ("--parts", "train", "--train-envs", "brax_ant", "--cache-dir", "{tmp}/xla-cache"), "warm"))),
-    "large_run": Part("one Ant run at Brax's config, 20M steps, its envs split over every visible device: env steps/s, final return",
+    "large_run": Part("one Ant run at Brax's config (brax_like_norm), 20M steps, its envs split over every visible device: env steps/s, final return",
                       (Step("large_run", ("--env", "brax_ant", "--steps", "20000000")),)),
     "brax_ppo": Part("Brax PPO on Ant and Humanoid at its own settings, 20M steps: steady env steps/s, end to end",
                      (Step("brax_ppo", ("--env", "ant"), "ant"), Step("brax_ppo", ("--env", "humanoid"), "humanoid"))),

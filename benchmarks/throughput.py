@@ -1,15 +1,17 @@
 """Training throughput against raw MJX physics and Brax PPO's configuration, on one device.
 
-    python -m benchmarks.throughput [--parts raw,train,sweep] [--steps 20000000] [--out DIR]
+    python -m benchmarks.throughput [--parts raw,train,sweep] [--steps 20000000] [--variant V] [--out DIR]
 
 raw:   env steps/s of Brax's MJX env stepped with random actions (4096 envs, lax.scan of 100
        steps, best of 3), as in the Brax anchor, and the same through ppo_jax's EpisodeWrapper
        (time limit, auto-reset, one `refresh` per 100 steps), to show what the wrapper costs.
-train: one ppo_jax run at Brax PPO's anchor config (4096 envs; a 327,680-step batch per
-       iteration as Brax's 16 unrolls × 4096 envs × 5 steps; 32 minibatches; 4 epochs for
-       Ant, 8 for Humanoid; γ 0.97; clip ε 0.3; constant lr; no gradient clipping; Brax's
-       network sizes, policy 4×32 and value 5×256, with tanh where Brax has SiLU; observation
-       normalization; rewards scaled by the running return std where Brax multiplies by 10):
+train: one ppo_jax run at Brax PPO's anchor config (benchmarks/brax_config.py: 4096 envs; a
+       327,680-step batch per iteration as Brax's 16 unrolls × 4096 envs × 5 steps; 32
+       minibatches; 4 epochs for Ant, 8 for Humanoid; γ 0.97; clip ε 0.3; constant lr; no
+       gradient clipping; Brax's network sizes, policy 4×32 and value 5×256; observation
+       normalization) with --variant's changes (default brax_like_norm, every one of Brax
+       PPO's choices that ppo_jax has as an option, the variant whose eval return
+       `benchmarks.time_to_score` sets beside Brax PPO's; brax_config: ppo_jax's own choices):
        wall-clock from init to the end including compile (the env's set-up, `setup_s`, apart,
        as Brax's anchor starts its clock after building its env), and the steady-state rate
        of the second half of training.
@@ -33,19 +35,10 @@ import jax
 import numpy as np
 
 import envs
+from benchmarks.brax_config import BRAX_CONFIGS, DEFAULT_VARIANT, VARIANTS, brax_config
 from experiments import compile_cache
 from experiments.files import library_versions, write_atomic
 from ppo_jax import Config, HParams, make_trainer, stack
-
-_BRAX_NETS = dict(hidden_sizes=(32,) * 4, critic_hidden_sizes=(256,) * 5)  # Brax PPO's defaults
-_BRAX_HP = dict(gamma=0.97, clip_eps=0.3, anneal_lr=0.0, clip_grad=0.0, norm_obs=1.0, scale_reward=1.0)
-BRAX_CONFIGS = {  # Brax anchor config, as ppo_jax Config/HParams (see the module docstring)
-    "brax_ant": (dict(num_envs=4096, num_steps=80, num_minibatches=32, num_epochs=4, **_BRAX_NETS),
-                 dict(ent_coef=1e-2, **_BRAX_HP)),
-    "brax_humanoid": (dict(num_envs=4096, num_steps=80, num_minibatches=32, num_epochs=8, **_BRAX_NETS),
-                      dict(ent_coef=1e-3, **_BRAX_HP)),
-}
-
 
 def small_brax_ant(env: str, num_envs: int, **config) -> tuple[Config, HParams]:
     """Brax's Ant config at `num_envs` envs and 4 iterations (for compile studies); `config` overrides."""
@@ -110,9 +103,10 @@ def two_chunks(trainer, keys, hp, chunk: int, vmapped: bool):
     return m, compile_s, t2 - t0, t2 - t1
 
 
-def train_run(name: str, total_steps: int) -> dict:
-    """One run at Brax's config; the run is split in two equal chunks of iterations."""
-    cfg_kw, hp_kw = BRAX_CONFIGS[name]
+def train_run(name: str, total_steps: int, variant: str = DEFAULT_VARIANT) -> dict:
+    """One run at Brax's config with `variant`'s changes; the run is split in two equal chunks
+    of iterations."""
+    cfg_kw, hp_kw = brax_config(name, variant)
     cfg = Config(env=name, total_env_steps=total_steps, **cfg_kw)
     iters = cfg.num_iterations + cfg.num_iterations % 2
     cfg = cfg.replace(total_env_steps=iters * cfg.batch_size)
@@ -122,7 +116,7 @@ def train_run(name: str, total_steps: int) -> dict:
     m, compile_s, wall_s, second_s = two_chunks(trainer, jax.random.key(0), HParams.make(**hp_kw),
                                                  iters // 2, vmapped=False)
     ret = np.asarray(m["episode_return"])
-    return {"env": name, "total_env_steps": cfg.total_env_steps, "iterations": iters,
+    return {"env": name, "variant": variant, "total_env_steps": cfg.total_env_steps, "iterations": iters,
             "batch": cfg.batch_size, "setup_s": setup_s, "compile_s": compile_s, "wall_s": wall_s,
             "steady_env_steps_per_s": (iters // 2) * cfg.batch_size / second_s,
             "final_return": float(np.nanmean(ret[-5:])), "config": cfg_kw, "hparams": hp_kw}
@@ -150,6 +144,8 @@ def main(argv=None):
     p.add_argument("--parts", default="raw,train,sweep")
     p.add_argument("--train-envs", default="brax_ant,brax_humanoid")
     p.add_argument("--steps", type=int, default=20_000_000, help="env steps of each train run")
+    p.add_argument("--variant", default=DEFAULT_VARIANT,
+                   help=f"the train runs' changes over Brax's config, of {', '.join(VARIANTS)}")
     p.add_argument("--raw-envs", type=int, default=4096)
     p.add_argument("--sweep-env", default="brax_hopper")
     p.add_argument("--sweep-runs", default="1,16,64,256")
@@ -159,6 +155,11 @@ def main(argv=None):
                    help="JAX's persistent compilation cache (default off: compiles are timed cold); "
                         "run twice with one DIR for the warm-cache wall-clock")
     a = p.parse_args(argv)
+    if a.variant not in VARIANTS:
+        p.error(f"--variant {a.variant}: not one of {', '.join(VARIANTS)}")
+    bad = [e for e in a.train_envs.split(",") if e not in BRAX_CONFIGS]
+    if "train" in a.parts.split(",") and bad:
+        p.error(f"--train-envs {a.train_envs}: {', '.join(bad)} has no Brax config; allowed: {', '.join(BRAX_CONFIGS)}")
     compile_cache.enable(a.cache_dir)
     hits = []
     jax.monitoring.register_event_listener(  # counts loads from the cache
@@ -191,15 +192,15 @@ def main(argv=None):
         rows = []
         for name in train_envs:
             before = len(hits)
-            rows.append(train_run(name, a.steps))
+            rows.append(train_run(name, a.steps, a.variant))
             rows[-1]["compile_cache_hits"] = len(hits) - before
             raw = [r for r in result.get("raw", []) if r["env"] == name and not r["wrapped"]]
             if raw:
                 rows[-1]["share_of_raw"] = rows[-1]["steady_env_steps_per_s"] / raw[0]["env_steps_per_s"]
             print("TRAIN", rows[-1], flush=True)
         result["train"] = rows
-        md.append("## One run at Brax's config\n" + _table(
-            rows, ["env", "total_env_steps", "setup_s", "compile_s", "compile_cache_hits", "wall_s", "steady_env_steps_per_s",
+        md.append(f"## One run at Brax's config, {a.variant}\n" + _table(
+            rows, ["env", "variant", "total_env_steps", "setup_s", "compile_s", "compile_cache_hits", "wall_s", "steady_env_steps_per_s",
                    "share_of_raw", "final_return"]))
         save()
     if "sweep" in parts:

@@ -1,13 +1,13 @@
 """Wall-clock to Brax PPO's score: Brax PPO and ppo_jax at Brax's config, one card.
 
     python -m benchmarks.time_to_score [--env brax_ant] [--steps 20000000] [--seeds 1,3,8]
-                                       [--variants brax_config] [--brax-seeds 1] [--evals 21]
+                                       [--variants brax_like_norm] [--brax-seeds 1] [--evals 21]
                                        [--resume JSON ...] [--max-seconds S] [--tiny] [--out DIR]
 
 Brax PPO runs first, once per `--brax-seeds` seed, with its deterministic evaluation
 (`deterministic_eval=True`, 128 envs, 1000 steps) about `--evals` times, on the same grid of env
 steps as ppo_jax's evaluations and to the same last step; the mean of its runs' final eval returns
-is the score. Then ppo_jax at `throughput.BRAX_CONFIGS[env]` with the same protocol in the program
+is the score. Then ppo_jax at `brax_config.BRAX_CONFIGS[env]` with the same protocol in the program
 (`Config.eval_every`, 128 envs, 1000 steps), for each of `--variants` (VARIANTS: `brax_config` as
 it is, `brax_like` with Brax's SiLU and constant reward scale 10, `brax_like_tanh` that and Brax's
 tanh-squashed Gaussian of state-dependent std, `brax_like_unroll` that and Brax's advantage,
@@ -46,7 +46,7 @@ import numpy as np
 
 import envs
 from benchmarks import brax_ppo
-from benchmarks.throughput import BRAX_CONFIGS
+from benchmarks.brax_config import DEFAULT_VARIANT, VARIANTS, brax_config
 from experiments.files import library_versions, write_atomic
 from experiments.preflight import strict_json
 from experiments.stats import final_stats
@@ -55,25 +55,6 @@ from ppo_jax import Config, HParams, evaluation, make_trainer, stack
 MILESTONES = (5_000_000, 10_000_000, 20_000_000)
 EVAL = dict(eval_envs=128, eval_steps=1000)  # Brax's protocol
 TINY_STEPS = 2_000
-_BRAX_LIKE = dict(silu=1.0, reward_scale=10.0, scale_reward=0.0)
-VARIANTS = {  # (Config, HParams) over BRAX_CONFIGS[env]'s (docs/brax_ppo.md says what each changes)
-    "brax_config": ({}, {}),
-    "brax_like": ({}, _BRAX_LIKE),
-    "brax_like_tanh": ({"action_dist": "tanh_gaussian"}, _BRAX_LIKE),
-    # and Brax's advantage: GAE in the loss over unrolls of Brax's unroll_length (None: the task's)
-    "brax_like_unroll": ({"action_dist": "tanh_gaussian", "gae_unroll": None}, _BRAX_LIKE),
-    # and Brax's LeCun init, policy head included (normal where Brax's is uniform: the same variance),
-    # and Adam's ε
-    "brax_like_all": ({"action_dist": "tanh_gaussian", "gae_unroll": None},
-                      {**_BRAX_LIKE, "ortho_init": 0.0, "adam_eps": 1e-8}),
-    # and Brax's advantage form, from the next step's λ-return, and its truncated steps dropped
-    "brax_like_adv": ({"action_dist": "tanh_gaussian", "gae_unroll": None},
-                      {**_BRAX_LIKE, "ortho_init": 0.0, "adam_eps": 1e-8, "next_target": 1.0, "trunc_bootstrap": 0.0}),
-    # and Brax's observation statistics: updated with the rollout before its losses, unclipped
-    "brax_like_norm": ({"action_dist": "tanh_gaussian", "gae_unroll": None},
-                       {**_BRAX_LIKE, "ortho_init": 0.0, "adam_eps": 1e-8, "next_target": 1.0, "trunc_bootstrap": 0.0,
-                        "obs_stats_first": 1.0, "obs_clip": float("inf")}),
-}
 TINY_PPO = dict(num_envs=16, num_steps=10, num_minibatches=4, num_epochs=2, hidden_sizes=(32, 32),
                 critic_hidden_sizes=(32, 32), eval_envs=8, eval_steps=50)
 # Brax's batch as TINY_PPO's, 16 envs × 10 steps, so that both run on one evaluation grid
@@ -142,24 +123,14 @@ def brax_summary(runs: list[dict]) -> dict:
             "returns_at": returns_at(steps, mean, MILESTONES), "last_step": steps[-1], "runs": runs}
 
 
-def variant_changes(env: str, variant: str, tiny: bool = False) -> tuple[dict, dict]:
-    """VARIANTS[variant]'s (Config, HParams) changes, gae_unroll None made Brax's unroll length."""
-    cfg_changes, hp_changes = VARIANTS[variant]
-    if "gae_unroll" in cfg_changes and cfg_changes["gae_unroll"] is None:
-        brax = brax_ppo.SETTINGS.get(env.removeprefix("brax_"), brax_ppo.SETTINGS["ant"])
-        cfg_changes = {**cfg_changes, "gae_unroll": (TINY_BRAX if tiny else brax)["unroll_length"]}
-    return cfg_changes, hp_changes
-
-
 def ppo_config(env: str, steps: int, evals: int, tiny: bool, variant: str = "brax_config") -> tuple[Config, HParams]:
     """Brax's config with its evaluation every ~steps/(evals − 1) env steps, the run rounded up to
     whole chunks of eval_every iterations; with VARIANTS[variant]'s changes."""
-    cfg_kw, hp_kw = BRAX_CONFIGS.get(env, BRAX_CONFIGS["brax_ant"])
-    cfg_changes, hp_changes = variant_changes(env, variant, tiny)
-    cfg = Config(env=env, **{**cfg_kw, **EVAL, **(TINY_PPO if tiny else {}), **cfg_changes})
+    cfg_kw, hp_kw = brax_config(env, variant, TINY_BRAX["unroll_length"] if tiny else None)
+    cfg = Config(env=env, **{**cfg_kw, **EVAL, **(TINY_PPO if tiny else {})})
     every, chunks = eval_grid(steps, evals, cfg.batch_size)
     return cfg.replace(eval_every=every, total_env_steps=chunks * every * cfg.batch_size).validate(), \
-        HParams.make(**{**hp_kw, **hp_changes})
+        HParams.make(**hp_kw)
 
 
 def ppo_row(cfg: Config, hp: HParams, seeds: int, variant: str = "brax_config") -> dict:
@@ -343,7 +314,7 @@ def main(argv=None) -> int:
     p.add_argument("--env", default="brax_ant", help="a Brax task of ours: brax_ant, brax_humanoid, brax_hopper, ...")
     p.add_argument("--steps", type=int, default=None, help="env steps of every run (default 20M; --tiny: 2,000)")
     p.add_argument("--seeds", default="1,3,8", help="ppo_jax seed counts, each one vmapped program")
-    p.add_argument("--variants", default="brax_config", help=f"ppo_jax variants, of {', '.join(VARIANTS)}; or none")
+    p.add_argument("--variants", default=DEFAULT_VARIANT, help=f"ppo_jax variants, of {', '.join(VARIANTS)}; or none")
     p.add_argument("--brax-seeds", default="1", help="Brax PPO's seeds, one run each; or none")
     p.add_argument("--evals", type=int, default=21, help="evaluations per run, the first at step 0 for Brax")
     p.add_argument("--resume", action="append", default=[], metavar="JSON",

@@ -9,6 +9,8 @@ import jax
 import numpy as np
 import pytest
 
+from ppo_jax import Config, HParams
+
 
 @pytest.mark.parametrize("wrapped", [False, True])
 def test_env_throughput_row(wrapped):
@@ -219,6 +221,32 @@ def test_time_to_score_helpers_and_variants():
         assert norm == adv and norm_hp.to_json() == {**adv_hp.to_json(), "obs_stats_first": 1.0, "obs_clip": None}
     with pytest.raises(SystemExit):
         tts.main(["--tiny", "--variants", "brax_config,brax_likeness"])
+
+
+def test_throughput_trains_the_variant_time_to_score_measures(capsys):
+    """The throughput and large-run benchmarks default to brax_like_norm, the variant whose eval
+    return time_to_score sets beside Brax PPO's; bad names are refused before anything compiles."""
+    bc = importlib.import_module("benchmarks.brax_config")
+    tts = importlib.import_module("benchmarks.time_to_score")
+    throughput = importlib.import_module("benchmarks.throughput")
+    assert bc.DEFAULT_VARIANT == "brax_like_norm"
+    cfg_kw, hp_kw = bc.brax_config("brax_humanoid")
+    cfg, hp = tts.ppo_config("brax_humanoid", 20_000_000, 21, False, "brax_like_norm")
+    assert cfg == Config(env="brax_humanoid", **cfg_kw, **tts.EVAL, eval_every=cfg.eval_every,
+                         total_env_steps=cfg.total_env_steps)
+    assert HParams.make(**hp_kw).to_json() == hp.to_json()
+    assert (cfg_kw["gae_unroll"], cfg_kw["num_epochs"], hp_kw["ent_coef"]) == (10, 8, 1e-3)
+    assert bc.brax_config("brax_ant", "brax_config") == bc.BRAX_CONFIGS["brax_ant"]
+    with pytest.raises(ValueError, match="brax_like_nrom"):
+        bc.variant_changes("brax_ant", "brax_like_nrom")
+    for argv, message in ((["--variant", "brax_like_nrom"], "--variant brax_like_nrom"),
+                          (["--parts", "train", "--train-envs", "brax_ant,hopper"], "hopper has no Brax config")):
+        with pytest.raises(SystemExit):
+            throughput.main(argv)
+        assert message in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        importlib.import_module("benchmarks.large_run").main(["--variant", "brax_like_nrom"])
+    assert "brax_like_nrom" in capsys.readouterr().err
 
 
 def test_brax_variants_configs_and_refusals():

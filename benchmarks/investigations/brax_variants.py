@@ -3,8 +3,8 @@
     python -m benchmarks.investigations.brax_variants [--env brax_ant] [--envs 128]
                                   [--iterations 62] [--seeds 4] [--variants brax_like,brax_like_tanh] [--out DIR]
 
-Each of `time_to_score.VARIANTS` named (Brax's action distribution, its advantage over unrolls,
-...) runs at `throughput.BRAX_CONFIGS[env]` with --envs envs
+Each of `brax_config.VARIANTS` named (Brax's action distribution, its advantage over unrolls,
+...) runs at `brax_config.BRAX_CONFIGS[env]` with --envs envs
 instead of 4096 (so each iteration has Brax's 80 steps per env, 32 minibatches and its epochs,
 on a smaller batch), --seeds seeds vmapped in one program, for --iterations iterations, with
 Brax's evaluation (128 fresh envs, deterministic, 1000 steps) in the program at the middle and
@@ -26,8 +26,8 @@ import jax
 import numpy as np
 
 import envs
-from benchmarks.throughput import BRAX_CONFIGS
-from benchmarks.time_to_score import EVAL, VARIANTS, variant_changes
+from benchmarks.brax_config import VARIANTS, brax_config
+from benchmarks.time_to_score import EVAL
 from experiments.compare import welch
 from experiments.files import library_versions, write_atomic
 from experiments.preflight import strict_json
@@ -38,12 +38,11 @@ from ppo_jax import Config, HParams, make_train, stack
 def variant_config(env: str, variant: str, num_envs: int, iterations: int) -> tuple[Config, HParams]:
     """Brax's config for `env` with VARIANTS[variant], num_envs envs, an evaluation at the middle
     and at the end."""
-    cfg_kw, hp_kw = BRAX_CONFIGS.get(env, BRAX_CONFIGS["brax_ant"])
-    cfg_changes, hp_changes = variant_changes(env, variant)
-    cfg = Config(env=env, **{**cfg_kw, **EVAL, **cfg_changes, "num_envs": num_envs,
+    cfg_kw, hp_kw = brax_config(env, variant)
+    cfg = Config(env=env, **{**cfg_kw, **EVAL, "num_envs": num_envs,
                              "total_env_steps": num_envs * cfg_kw["num_steps"] * iterations,
                              "eval_every": max(1, iterations // 2)})
-    return cfg.validate(), HParams.make(**{**hp_kw, **hp_changes})
+    return cfg.validate(), HParams.make(**hp_kw)
 
 
 def _ci(x) -> dict:
