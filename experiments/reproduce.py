@@ -9,7 +9,9 @@ and starts new ones, in order, within the budget (compile included, by the sweep
 a GPU the rest, the same folder carried between them.
 What a call does is on disk when it ends, and a killed call leaves the last periodic save of
 its piece, so every call moves the study on from whatever state it finds. `--status` prints
-each piece's progress without running anything.
+each piece's progress without running anything. `--adopt FOLDER` takes a finished piece from
+elsewhere (a committed results folder, which holds no state) as the piece of its task, so a
+fresh checkout goes on from the pieces that are already done.
 """
 from __future__ import annotations
 
@@ -175,6 +177,45 @@ def chosen(name: str, root: Path, tasks: list[str] | None) -> list[Piece]:
     return [p for p in ps if p.env in tasks]
 
 
+def adopt(name: str, root: Path, folder: Path) -> str:
+    """Copy the finished run folder `folder` (without its state) in as study `name`'s piece of
+    its task, after checking that it ran that piece's runs; a line saying what was done.
+    ValueError naming what does not fit."""
+    from experiments.sweep import plan_of
+
+    config = preflight.read_json(folder / "config.json") if (folder / "config.json").is_file() else None
+    if config is None:
+        raise ValueError(f"--adopt {folder}: not a run folder (no config.json)")
+    study = study_of(name)
+    if (config.get("sweep"), config.get("preset")) != (study.sweep, study.preset):
+        raise ValueError(f"--adopt {folder}: a run of {config.get('sweep')} --preset {config.get('preset')}, "
+                         f"not {name}'s {study.sweep} --preset {study.preset}")
+    if not config.get("complete", True):
+        raise ValueError(f"--adopt {folder}: PARTIAL; only a finished piece can be adopted (carry the "
+                         "folder with its state under the study's pieces/ to continue it)")
+    by_env = {p.env: p for p in pieces(name, root)}
+    envs = config.get("envs", [])
+    if len(envs) != 1 or envs[0] not in by_env:
+        raise ValueError(f"--adopt {folder}: runs {', '.join(envs) or 'no task'}; a piece is one of "
+                         f"{', '.join(by_env)}")
+    piece = by_env[envs[0]]
+    want = sorted((r["variant"], r["seed"]) for r in plan_of(piece.argv).runs)  # the plan's runs of one task
+    have = sorted((r["variant"], r["seed"]) for r in config.get("runs", []))
+    if have != want:
+        raise ValueError(f"--adopt {folder}: its {len(have)} runs are not the {len(want)} runs of {name}'s "
+                         f"{piece.env} piece (variants and seeds of `{' '.join(piece.argv)}`)")
+    if piece.status() == "done":
+        return f"adopt: {name}'s {piece.env} piece is done already; {folder} left out"
+    if piece.status() != "not started":
+        raise ValueError(f"--adopt {folder}: {piece.folder} holds a {piece.status()} piece; delete it to adopt")
+    tmp = piece.folder.with_name(piece.folder.name + ".adopting")
+    shutil.rmtree(tmp, ignore_errors=True)
+    shutil.copytree(folder, tmp, ignore=shutil.ignore_patterns("state", "state.*", "run.json"))
+    shutil.rmtree(piece.folder, ignore_errors=True)  # an empty folder left by a start that wrote nothing
+    tmp.rename(piece.folder)
+    return f"adopt: {folder} is {name}'s {piece.env} piece (done)"
+
+
 def advance(name: str, budget: float, root: Path, clock=time.perf_counter, tasks: list[str] | None = None) -> int:
     """Run the study's next unfinished pieces (of `tasks` only, if given) within `budget`
     seconds, then merge every finished piece; an exit code.
@@ -214,6 +255,9 @@ def _parse(argv):
     p.add_argument("--status", action="store_true", help="print each piece's progress and run nothing")
     p.add_argument("--tasks", metavar="TASK,TASK", type=lambda text: [t for t in text.split(",") if t],
                    help="run only these tasks' pieces (e.g. the cheap ones on a CPU); every finished one is merged")
+    p.add_argument("--adopt", metavar="FOLDER", type=Path, action="append", default=[],
+                   help="a finished piece's run folder from elsewhere (e.g. benchmarks/results/...), taken as "
+                        "the piece of its task before anything runs (repeat for several)")
     return p.parse_args(argv)
 
 
@@ -225,6 +269,8 @@ def main(argv=None) -> int:
         if not args.status and (args.budget is None or not (math.isfinite(args.budget) and args.budget > 0)):
             raise ValueError(f"--budget {args.budget:g}: give seconds > 0" if args.budget is not None
                              else "give --budget SECONDS (or --status)")
+        for folder in args.adopt:
+            print(adopt(args.name, args.root, folder))
         if args.status:
             print(status_text(args.name, args.root))
             return 0

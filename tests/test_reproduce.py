@@ -75,3 +75,47 @@ def test_bad_name_or_budget_is_one_line(tmp_path, capsys, argv, message):
     err = capsys.readouterr().err
     assert err.startswith(f"error: {message}") and err.count("\n") == 1
     assert not (tmp_path / "smoke").exists()
+
+
+def test_adopt_takes_a_finished_piece_from_elsewhere(tmp_path, capsys, no_plots):
+    """A finished piece copied out without its state (as a results folder is committed) is the
+    piece of its task in another root; what is not that piece is refused in one line."""
+    import json
+    import shutil
+
+    done = tmp_path / "elsewhere"
+    assert reproduce.main(["smoke", "--budget", "600", "--tasks", "acrobot", "--root", str(done)]) == 0
+    committed = tmp_path / "results" / "acrobot"
+    shutil.copytree(done / "smoke" / "pieces" / "acrobot", committed, ignore=shutil.ignore_patterns("state"))
+    root = tmp_path / "fresh"
+    capsys.readouterr()
+    assert reproduce.main(["smoke", "--status", "--adopt", str(committed), "--root", str(root)]) == 0
+    assert f"adopt: {committed} is smoke's acrobot piece (done)" in capsys.readouterr().out
+    cartpole, acrobot = reproduce.pieces("smoke", root)
+    assert (cartpole.status(), acrobot.status()) == ("not started", "done") and not (acrobot.folder / "state").exists()
+    assert reproduce.main(["smoke", "--status", "--adopt", str(committed), "--root", str(root)]) == 0
+    assert "piece is done already" in capsys.readouterr().out
+    # merged with nothing left to run: the adopted piece's numbers, as the original's
+    assert reproduce.main(["smoke", "--budget", "600", "--tasks", "acrobot", "--root", str(root)]) == 0
+    got, want = load_run_folder(root / "smoke" / "merged")["rows"], load_run_folder(done / "smoke" / "merged")["rows"]
+    assert set(got) == set(want)
+    for k in want:
+        np.testing.assert_array_equal(got[k], want[k], err_msg=k)  # NaN where no episode ended, on both
+
+    config = json.loads((committed / "config.json").read_text())
+    bad = {"no_config": None, "other_sweep": {**config, "sweep": "classic"},
+           "partial": {**config, "complete": False}, "other_seeds": {**config, "runs": config["runs"][:1]},
+           "two_tasks": {**config, "envs": ["acrobot", "cartpole"]}}
+    messages = {"no_config": "not a run folder (no config.json)",
+                "other_sweep": "a run of classic --preset tiny, not smoke's outer_lr --preset tiny",
+                "partial": "PARTIAL; only a finished piece can be adopted",
+                "other_seeds": "its 1 runs are not the", "two_tasks": "runs acrobot, cartpole; a piece is one of"}
+    for name, cfg in bad.items():
+        folder = tmp_path / "bad" / name
+        folder.mkdir(parents=True)
+        if cfg is not None:
+            (folder / "config.json").write_text(json.dumps(cfg))
+        assert reproduce.main(["smoke", "--status", "--adopt", str(folder), "--root", str(tmp_path / name)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"error: --adopt {folder}: {messages[name]}") and err.count("\n") == 1, err
+        assert not (tmp_path / name / "smoke" / "pieces" / "acrobot").exists()
