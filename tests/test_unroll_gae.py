@@ -142,14 +142,17 @@ def test_unrolls_over_devices_are_checked():
         multi_device.check(cfg.replace(num_minibatches=16), 2)
 
 
-# Seeds 0-3 end between -187 and -334 (means of the last 5 logged iterations) after 100k steps,
-# between -189 and -228 with the iteration's GAE; a random policy scores about -1200.
+# Seeds 0-3 (jax.random.key(i)) end at -426, -195, -277 and -237 (each the mean of its last 5
+# finished episodes) after 100k steps with jax 0.10.2's CPU numerics; a random policy scores about
+# -1200. The seeds spread by over 200, so the test asserts on the mean over the four, not on one.
 PENDULUM_THRESHOLD = -400.0
 
 
 @pytest.mark.slow
 def test_pendulum_learns_with_unroll_gae():
     cfg = Config(env="pendulum", num_envs=16, num_steps=128, total_env_steps=100_000, gae_unroll=16)
-    _, metrics = jax.jit(make_train(cfg))(jax.random.key(0), HParams.make(lr=1e-3, lr_critic=1e-3, gamma=0.95))
-    returns = np.asarray(metrics["episode_return"])
-    assert np.mean(returns[np.isfinite(returns)][-5:]) > PENDULUM_THRESHOLD
+    train = jax.jit(jax.vmap(make_train(cfg), in_axes=(0, None)))
+    _, metrics = train(jax.vmap(jax.random.key)(jnp.arange(4)), HParams.make(lr=1e-3, lr_critic=1e-3, gamma=0.95))
+    returns = np.asarray(metrics["episode_return"])  # [seeds, iterations]
+    finals = [np.mean(r[np.isfinite(r)][-5:]) for r in returns]
+    assert np.mean(finals) > PENDULUM_THRESHOLD, finals
