@@ -144,6 +144,17 @@ def status_text(name: str, root: Path) -> str:
     return "\n".join([head, *lines])
 
 
+def _copy_without_state(src: Path, dst: Path, *also: str) -> Path:
+    """Replace `dst` by a copy of run folder `src` without its saved state (nor `also`), written
+    beside it first so that `dst` is never half a copy."""
+    tmp = dst.with_name(dst.name + ".copy")
+    shutil.rmtree(tmp, ignore_errors=True)
+    shutil.copytree(src, tmp, ignore=shutil.ignore_patterns("state", "state.*", *also))
+    shutil.rmtree(dst, ignore_errors=True)
+    tmp.rename(dst)
+    return dst
+
+
 def merge_finished(name: str, root: Path) -> Path | None:
     """Write `<root>/NAME/merged` from the finished pieces (a copy of one, without its state);
     None where none has finished."""
@@ -155,12 +166,7 @@ def merge_finished(name: str, root: Path) -> Path | None:
         return None
     if len(done) > 1:
         return merge(out, done, overwrite=True)
-    tmp = out.with_name(out.name + ".copy")
-    shutil.rmtree(tmp, ignore_errors=True)
-    shutil.copytree(done[0], tmp, ignore=shutil.ignore_patterns("state", "state.*"))
-    shutil.rmtree(out, ignore_errors=True)
-    tmp.rename(out)
-    return out
+    return _copy_without_state(done[0], out)
 
 
 def chosen(name: str, root: Path, tasks: list[str] | None) -> list[Piece]:
@@ -208,11 +214,7 @@ def adopt(name: str, root: Path, folder: Path) -> str:
         return f"adopt: {name}'s {piece.env} piece is done already; {folder} left out"
     if piece.status() != "not started":
         raise ValueError(f"--adopt {folder}: {piece.folder} holds a {piece.status()} piece; delete it to adopt")
-    tmp = piece.folder.with_name(piece.folder.name + ".adopting")
-    shutil.rmtree(tmp, ignore_errors=True)
-    shutil.copytree(folder, tmp, ignore=shutil.ignore_patterns("state", "state.*", "run.json"))
-    shutil.rmtree(piece.folder, ignore_errors=True)  # an empty folder left by a start that wrote nothing
-    tmp.rename(piece.folder)
+    _copy_without_state(folder, piece.folder, "run.json")  # replaces a folder left by a start that wrote nothing
     return f"adopt: {folder} is {name}'s {piece.env} piece (done)"
 
 
