@@ -8,6 +8,8 @@ has as an option, and is the variant whose learning is measured beside Brax PPO'
 """
 from __future__ import annotations
 
+import argparse
+
 from benchmarks.brax_ppo import SETTINGS
 
 _BRAX_NETS = dict(hidden_sizes=(32,) * 4, critic_hidden_sizes=(256,) * 5)  # Brax PPO's defaults
@@ -46,6 +48,19 @@ def check_variant(variant: str) -> str:
     if variant not in VARIANTS:
         raise ValueError(f"variant {variant!r} is not one of {', '.join(VARIANTS)}")
     return variant
+
+
+def variant_arg(text: str) -> str:
+    """argparse's `type` for one variant: a bad name is refused in one line naming the known ones."""
+    try:
+        return check_variant(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def variants_arg(text: str) -> list[str]:
+    """argparse's `type` for a comma-separated list of variants; "none" is the empty list."""
+    return [] if text == "none" else [variant_arg(v) for v in text.split(",")]
 
 
 def variant_changes(env: str, variant: str, unroll_length: int | None = None) -> tuple[dict, dict]:

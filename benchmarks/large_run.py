@@ -21,7 +21,7 @@ import jax
 import numpy as np
 
 import envs
-from benchmarks.brax_config import BRAX_CONFIGS, DEFAULT_VARIANT, VARIANTS, brax_config
+from benchmarks.brax_config import BRAX_CONFIGS, DEFAULT_VARIANT, brax_config, variant_arg
 from experiments.files import library_versions, write_atomic
 from experiments.preflight import strict_json
 from ppo_jax import Config, HParams, multi_device
@@ -61,7 +61,7 @@ def main(argv=None) -> int:
     ap.add_argument("--envs", type=int, default=4096, help="total envs over the devices")
     ap.add_argument("--steps", type=int, default=20_000_000)
     ap.add_argument("--devices", type=int, default=None, help="how many of the visible devices (default all)")
-    ap.add_argument("--variant", default=DEFAULT_VARIANT, choices=list(VARIANTS),
+    ap.add_argument("--variant", default=DEFAULT_VARIANT, type=variant_arg,
                     help="changes over Brax's config (brax_ant, brax_humanoid)")
     ap.add_argument("--out", type=Path, default=Path(os.environ.get("OUT", "runs/benchmarks")))
     args = ap.parse_args(argv)

@@ -35,7 +35,7 @@ import jax
 import numpy as np
 
 import envs
-from benchmarks.brax_config import BRAX_CONFIGS, DEFAULT_VARIANT, VARIANTS, brax_config
+from benchmarks.brax_config import BRAX_CONFIGS, DEFAULT_VARIANT, VARIANTS, brax_config, variant_arg
 from experiments import compile_cache
 from experiments.files import library_versions, write_atomic
 from ppo_jax import Config, HParams, make_trainer, stack
@@ -133,6 +133,11 @@ def sweep_run(name: str, runs: int, iterations: int = 10) -> dict:
             "env_steps_per_s": runs * iterations * cfg.batch_size / second_s}
 
 
+def _names(text: str) -> list[str]:
+    """A comma-separated list of names, for argparse."""
+    return [t for t in text.split(",") if t]
+
+
 def _table(rows, cols):
     head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
     fmt = lambda v: f"{v:,.0f}" if isinstance(v, float) and abs(v) >= 100 else (f"{v:.2f}" if isinstance(v, float) else str(v))
@@ -141,10 +146,10 @@ def _table(rows, cols):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--parts", default="raw,train,sweep")
-    p.add_argument("--train-envs", default="brax_ant,brax_humanoid")
+    p.add_argument("--parts", default="raw,train,sweep", type=_names)
+    p.add_argument("--train-envs", default="brax_ant,brax_humanoid", type=_names)
     p.add_argument("--steps", type=int, default=20_000_000, help="env steps of each train run")
-    p.add_argument("--variant", default=DEFAULT_VARIANT,
+    p.add_argument("--variant", default=DEFAULT_VARIANT, type=variant_arg,
                    help=f"the train runs' changes over Brax's config, of {', '.join(VARIANTS)}")
     p.add_argument("--raw-envs", type=int, default=4096)
     p.add_argument("--sweep-env", default="brax_hopper")
@@ -155,16 +160,15 @@ def main(argv=None):
                    help="JAX's persistent compilation cache (default off: compiles are timed cold); "
                         "run twice with one DIR for the warm-cache wall-clock")
     a = p.parse_args(argv)
-    if a.variant not in VARIANTS:
-        p.error(f"--variant {a.variant}: not one of {', '.join(VARIANTS)}")
-    bad = [e for e in a.train_envs.split(",") if e not in BRAX_CONFIGS]
-    if "train" in a.parts.split(",") and bad:
-        p.error(f"--train-envs {a.train_envs}: {', '.join(bad)} has no Brax config; allowed: {', '.join(BRAX_CONFIGS)}")
+    bad = [e for e in a.train_envs if e not in BRAX_CONFIGS]
+    if "train" in a.parts and bad:
+        p.error(f"--train-envs {','.join(a.train_envs)}: {', '.join(bad)} has no Brax config; "
+                f"allowed: {', '.join(BRAX_CONFIGS)}")
     compile_cache.enable(a.cache_dir)
     hits = []
     jax.monitoring.register_event_listener(  # counts loads from the cache
         lambda event, **_: hits.append(1) if event == "/jax/compilation_cache/cache_hits" else None)
-    parts = a.parts.split(",")
+    parts, train_envs = a.parts, a.train_envs
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     result = {"device": str(jax.devices()[0]), "device_kind": jax.devices()[0].device_kind,
@@ -177,7 +181,6 @@ def main(argv=None):
         write_atomic(out / "throughput.json", strict_json(result, indent=1))
         write_atomic(out / "throughput.md", "\n".join(md))
 
-    train_envs = a.train_envs.split(",")
     if "raw" in parts:
         rows = []
         names = train_envs + ([a.sweep_env] if "sweep" in parts else [])

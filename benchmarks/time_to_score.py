@@ -46,7 +46,7 @@ import numpy as np
 
 import envs
 from benchmarks import brax_ppo
-from benchmarks.brax_config import DEFAULT_VARIANT, VARIANTS, brax_config
+from benchmarks.brax_config import DEFAULT_VARIANT, VARIANTS, brax_config, variants_arg
 from experiments.files import library_versions, write_atomic
 from experiments.preflight import strict_json
 from experiments.stats import final_stats
@@ -314,7 +314,7 @@ def main(argv=None) -> int:
     p.add_argument("--env", default="brax_ant", help="a Brax task of ours: brax_ant, brax_humanoid, brax_hopper, ...")
     p.add_argument("--steps", type=int, default=None, help="env steps of every run (default 20M; --tiny: 2,000)")
     p.add_argument("--seeds", default="1,3,8", help="ppo_jax seed counts, each one vmapped program")
-    p.add_argument("--variants", default=DEFAULT_VARIANT, help=f"ppo_jax variants, of {', '.join(VARIANTS)}; or none")
+    p.add_argument("--variants", default=DEFAULT_VARIANT, type=variants_arg, help=f"ppo_jax variants, of {', '.join(VARIANTS)}; or none")
     p.add_argument("--brax-seeds", default="1", help="Brax PPO's seeds, one run each; or none")
     p.add_argument("--evals", type=int, default=21, help="evaluations per run, the first at step 0 for Brax")
     p.add_argument("--resume", action="append", default=[], metavar="JSON",
@@ -335,10 +335,7 @@ def main(argv=None) -> int:
         p.error(f"--max-seconds must be > 0, got {a.max_seconds}")
     seeds = _counts(a.seeds, "--seeds", 1)
     brax_seeds = _counts(a.brax_seeds, "--brax-seeds", 0)
-    variants = [] if a.variants == "none" else a.variants.split(",")
-    bad = [v for v in variants if v not in VARIANTS]
-    if bad:
-        p.error(f"--variants {a.variants}: {', '.join(bad)} not one of {', '.join(VARIANTS)}, or none")
+    variants = a.variants
     configs = {v: ppo_config(a.env, a.steps, a.evals, a.tiny, v) for v in variants}  # refused here, before any compile
     brax, ppo, card = earlier(a.resume, a.env, a.steps, a.evals, a.tiny)
     todo_brax = [s for s in brax_seeds if s not in brax]

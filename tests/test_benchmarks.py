@@ -239,14 +239,15 @@ def test_throughput_trains_the_variant_time_to_score_measures(capsys):
     assert bc.brax_config("brax_ant", "brax_config") == bc.BRAX_CONFIGS["brax_ant"]
     with pytest.raises(ValueError, match="brax_like_nrom"):
         bc.variant_changes("brax_ant", "brax_like_nrom")
-    for argv, message in ((["--variant", "brax_like_nrom"], "--variant brax_like_nrom"),
+    for argv, message in ((["--variant", "brax_like_nrom"], "--variant: variant 'brax_like_nrom' is not one of"),
                           (["--parts", "train", "--train-envs", "brax_ant,hopper"], "hopper has no Brax config")):
         with pytest.raises(SystemExit):
             throughput.main(argv)
         assert message in capsys.readouterr().err
     with pytest.raises(SystemExit):
         importlib.import_module("benchmarks.large_run").main(["--variant", "brax_like_nrom"])
-    assert "brax_like_nrom" in capsys.readouterr().err
+    assert "'brax_like_nrom' is not one of brax_config" in capsys.readouterr().err
+    assert bc.variants_arg("none") == [] and bc.variants_arg("brax_config,brax_like") == ["brax_config", "brax_like"]
 
 
 def test_brax_variants_configs_and_refusals():

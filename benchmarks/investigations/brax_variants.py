@@ -26,7 +26,7 @@ import jax
 import numpy as np
 
 import envs
-from benchmarks.brax_config import VARIANTS, brax_config
+from benchmarks.brax_config import VARIANTS, brax_config, variants_arg
 from benchmarks.time_to_score import EVAL
 from experiments.compare import welch
 from experiments.files import library_versions, write_atomic
@@ -100,13 +100,10 @@ def main(argv=None) -> int:
     p.add_argument("--envs", type=int, default=128)
     p.add_argument("--iterations", type=int, default=62)
     p.add_argument("--seeds", type=int, default=4)
-    p.add_argument("--variants", default="brax_like,brax_like_tanh", help=f"of {', '.join(VARIANTS)}")
+    p.add_argument("--variants", default="brax_like,brax_like_tanh", type=variants_arg, help=f"of {', '.join(VARIANTS)}")
     p.add_argument("--out", default=os.environ.get("OUT") or "runs/benchmarks")
     a = p.parse_args(argv)
-    variants = a.variants.split(",")
-    bad = [v for v in variants if v not in VARIANTS]
-    if bad:
-        p.error(f"--variants {a.variants}: {', '.join(bad)} not one of {', '.join(VARIANTS)}")
+    variants = a.variants
     if a.seeds < 2 or a.iterations < 2:
         p.error(f"--seeds and --iterations must be >= 2 (intervals, two evaluations), got {a.seeds} and {a.iterations}")
     try:
