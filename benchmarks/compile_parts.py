@@ -11,7 +11,10 @@ it is (`with`), with every reset by the full forward pass (`forward`: Brax's `mj
 for the `brax_*` tasks; Gymnasium's mj_forward for ppo_jax's MJX
 tasks, whose `reset_pass` it overrides), and with `refresh` replaced by the identity
 (`without`: every episode would restart from the start drawn at init, as Brax's
-AutoResetWrapper does; not a mode of the library, only a measure of what the draw costs).
+AutoResetWrapper does; not a mode of the library, only a measure of what the draw costs),
+and with Brax's evaluation protocol compiled in after every iteration (`evaluation`:
+`Config.eval_every=1`, 128 envs, 1000 steps, as `time_to_score` runs it; the sizes also
+give `run` with it).
 The sizes and the tries' seconds go to `<out>/compile_parts.json`; figures in docs/performance.md.
 """
 from __future__ import annotations
@@ -22,13 +25,16 @@ import time
 from benchmarks import fresh
 
 
-def _trainer(env: str, num_envs: int):
+EVALUATION = dict(eval_every=1, eval_envs=128, eval_steps=1000)  # time_to_score's, Brax's protocol
+
+
+def _trainer(env: str, num_envs: int, evaluation: bool = False):
     import jax
 
     from benchmarks import throughput
     from ppo_jax import make_trainer
 
-    cfg, hp = throughput.small_brax_ant(env, num_envs, num_minibatches=4)
+    cfg, hp = throughput.small_brax_ant(env, num_envs, num_minibatches=4, **(EVALUATION if evaluation else {}))
     trainer = make_trainer(cfg)
     return trainer, hp, jax.eval_shape(trainer.init, jax.random.key(0), hp)
 
@@ -51,6 +57,8 @@ def sizes(env: str, num_envs: int) -> dict:
            "refresh": lines(jax.jit(wrapped.refresh).lower(s)),
            "init": lines(jax.jit(trainer.init).lower(jax.random.key(0), hp)),
            "run": lines(jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2))}
+    evaluated, hp, state = _trainer(env, num_envs, evaluation=True)
+    out["run with evaluation"] = lines(jax.jit(evaluated.run, static_argnums=2).lower(state, hp, 2))
     if getattr(task, "kinematic_reset", False):
         full = envs.brax_mjx.BraxEnv(task.name, full_reset=True)
         out["reset by Brax's forward"] = lines(jax.jit(full.reset).lower(jax.random.key(0)))
@@ -74,7 +82,7 @@ def one(mode: str, env: str, num_envs: int) -> float:
             init(self, *args, **kwargs)
             self.reset_pass = "forward"
         envs.mujoco_base.MjxTask.__init__ = forward_init
-    trainer, hp, state = _trainer(env, num_envs)
+    trainer, hp, state = _trainer(env, num_envs, evaluation=mode == "evaluation")
     t = time.perf_counter()
     jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2).compile()
     return time.perf_counter() - t
@@ -88,10 +96,10 @@ def _print_sizes(env: str, num_envs: int) -> dict:
 
 def describe(mode: str, seconds: float) -> str:
     what = {"with": "the start draw as it is", "forward": "every reset by the full forward pass",
-            "without": "no start draw"}[mode]
+            "without": "no start draw", "evaluation": "the start draw and an evaluation every iteration"}[mode]
     return f"{mode:8s} {what}: lower + compile run {seconds:.1f} s"
 
 
 if __name__ == "__main__":
-    sys.exit(fresh.main("benchmarks.compile_parts", __doc__, ("with", "forward", "without"), one, describe,
+    sys.exit(fresh.main("benchmarks.compile_parts", __doc__, ("with", "forward", "without", "evaluation"), one, describe,
                         before=_print_sizes))
