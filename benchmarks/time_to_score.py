@@ -209,16 +209,20 @@ def _markdown(result: dict) -> str:
     else:
         head += [f"Score: Brax PPO's final deterministic eval return, the mean of {len(b['seeds'])} run(s) "
                  f"(Brax's seed {', '.join(map(str, b['seeds']))}), {b['score']:.1f} at {b['last_step']:,} steps.", ""]
-    lines = head + ["| run | wall s | compile s | time to score s | steady time to score s | eval s | "
-                    "final eval return (95% interval over seeds) |", "|---|---|---|---|---|---|---|"]
+    lines = head + ["Time to score: from the program's start, compile included, until the eval return of the seeds' "
+                    "mean (Brax PPO: of its runs' mean curve) first reaches the score, and until every seed's has; "
+                    "steady: the latter less the compile; × Brax PPO: the seeds' mean time over Brax PPO's.", "",
+                    "| run | wall s | compile s | time to score s, mean / every seed | steady s, every seed | × Brax PPO | "
+                    "eval s | final eval return (95% interval over seeds) |", "|---|---|---|---|---|---|---|---|"]
+    brax_s = None if b is None else b["time_to_score_s"]["mean_of_runs"]
     if b is not None:
-        lines.append(f"| Brax PPO × {len(b['seeds'])} | {b['wall_s']:.1f} (mean of runs) | — | "
-                     f"{_s(b['time_to_score_s']['mean_of_runs'])} (the mean curve) | — | — | "
+        lines.append(f"| Brax PPO × {len(b['seeds'])} | {b['wall_s']:.1f} (mean of runs) | — | {_s(brax_s)} | — | — | — | "
                      f"{_final(b['final_eval_return']['per_run'])} |")
     for r in result["ppo_jax"]:
         t, st = r["time_to_score_s"], r["steady_time_to_score_s"]
-        lines.append(f"| {_name(r)} | {r['wall_s']:.1f} | {r['compile_s']:.1f} | {_s(t['all_seeds'])} "
-                     f"(mean of seeds: {_s(t['mean_of_seeds'])}) | {_s(st['all_seeds'])} | {r['eval_s']:.3f} | "
+        ratio = "—" if None in (brax_s, t["mean_of_seeds"]) else f"{t['mean_of_seeds'] / brax_s:.2f}"
+        lines.append(f"| {_name(r)} | {r['wall_s']:.1f} | {r['compile_s']:.1f} | {_s(t['mean_of_seeds'])} / "
+                     f"{_s(t['all_seeds'])} | {_s(st['all_seeds'])} | {ratio} | {r['eval_s']:.3f} | "
                      f"{_final(r['final_eval_return']['per_seed'])} |")
     rows = ([("Brax PPO", b["returns_at"])] if b is not None else []) + [(_name(r), r["returns_at"]) for r in result["ppo_jax"]]
     lines += ["", "| run | " + " | ".join(f"return at {m / 1e6:g}M" for m in MILESTONES) + " |",

@@ -326,7 +326,9 @@ def test_time_to_score_pieces_merge(tmp_path):
     row, = merged["ppo_jax"]
     assert row["time_to_score_s"] == {"per_seed": [8.0, 7.0], "mean_of_seeds": 8.0, "all_seeds": 8.0}
     assert row["steady_time_to_score_s"] == {"per_seed": [3.0, 2.0], "all_seeds": 3.0}
-    assert "50.0 [-77.1, 177.1]" in (out / "time_to_score.md").read_text()  # Brax's two runs, t(1) interval
+    md = (out / "time_to_score.md").read_text()
+    assert "50.0 [-77.1, 177.1]" in md  # Brax's two runs, t(1) interval
+    assert "| 8.0 / 8.0 | 3.0 | 2.67 |" in md  # the seeds' mean at 8 s, every seed by 8 s; 8 / 3 of Brax's
     assert tts.brax_settings("brax_ant", 2_000, 3, True, 1)[1] == 2880
     # refusals, before anything runs: another grid, another card, a bad seed list, a Brax run not
     # on ppo_jax's grid
