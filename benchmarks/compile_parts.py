@@ -14,7 +14,9 @@ tasks, whose `reset_pass` it overrides), and with `refresh` replaced by the iden
 AutoResetWrapper does; not a mode of the library, only a measure of what the draw costs),
 and with Brax's evaluation protocol compiled in after every iteration (`evaluation`:
 `Config.eval_every=1`, 128 envs, 1000 steps, as `time_to_score` runs it; the sizes also
-give `run` with it).
+give `run` with it). Those compile `brax_config` for one run; the last three modes compile
+`time_to_score`'s own program step by step: `brax_like_norm` for one run (`norm`), vmapped
+over 3 seeds (`norm_seeds`), and that with the evaluation (`norm_seeds_evaluation`).
 The sizes and the tries' seconds go to `<out>/compile_parts.json`; figures in docs/performance.md.
 """
 from __future__ import annotations
@@ -26,17 +28,33 @@ from benchmarks import fresh
 
 
 EVALUATION = dict(eval_every=1, eval_envs=128, eval_steps=1000)  # time_to_score's, Brax's protocol
+SEEDS = 3  # the seeds time_to_score's main row vmaps
+MODES = ("with", "forward", "without", "evaluation", "norm", "norm_seeds", "norm_seeds_evaluation")
 
 
-def _trainer(env: str, num_envs: int, evaluation: bool = False):
+def _trainer(env: str, num_envs: int, evaluation: bool = False, variant: str = "brax_config"):
     import jax
 
     from benchmarks import throughput
     from ppo_jax import make_trainer
 
-    cfg, hp = throughput.small_brax_ant(env, num_envs, num_minibatches=4, **(EVALUATION if evaluation else {}))
+    cfg, hp = throughput.small_brax_ant(env, num_envs, variant, num_minibatches=4, **(EVALUATION if evaluation else {}))
     trainer = make_trainer(cfg)
     return trainer, hp, jax.eval_shape(trainer.init, jax.random.key(0), hp)
+
+
+def _lower_seeds(trainer, hp, seeds: int):
+    """`run` vmapped over `seeds` runs, lowered as time_to_score compiles it (2 iterations)."""
+    import jax
+    import numpy as np
+
+    from ppo_jax import stack
+
+    hps = stack([hp] * seeds)
+    keys = jax.vmap(jax.random.key)(np.arange(seeds, dtype=np.uint32))
+    state = jax.eval_shape(jax.vmap(trainer.init), keys, hps)
+    run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None)), static_argnums=2, donate_argnums=0)
+    return run.lower(state, hps, 2)
 
 
 def sizes(env: str, num_envs: int) -> dict:
@@ -59,6 +77,11 @@ def sizes(env: str, num_envs: int) -> dict:
            "run": lines(jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2))}
     evaluated, hp, state = _trainer(env, num_envs, evaluation=True)
     out["run with evaluation"] = lines(jax.jit(evaluated.run, static_argnums=2).lower(state, hp, 2))
+    norm, hp, state = _trainer(env, num_envs, variant="brax_like_norm")
+    out["run, brax_like_norm"] = lines(jax.jit(norm.run, static_argnums=2).lower(state, hp, 2))
+    out[f"run, brax_like_norm, {SEEDS} seeds"] = lines(_lower_seeds(norm, hp, SEEDS))
+    norm, hp, _ = _trainer(env, num_envs, evaluation=True, variant="brax_like_norm")
+    out[f"run, brax_like_norm, {SEEDS} seeds, with evaluation"] = lines(_lower_seeds(norm, hp, SEEDS))
     if getattr(task, "kinematic_reset", False):
         full = envs.brax_mjx.BraxEnv(task.name, full_reset=True)
         out["reset by Brax's forward"] = lines(jax.jit(full.reset).lower(jax.random.key(0)))
@@ -82,6 +105,14 @@ def one(mode: str, env: str, num_envs: int) -> float:
             init(self, *args, **kwargs)
             self.reset_pass = "forward"
         envs.mujoco_base.MjxTask.__init__ = forward_init
+    if mode.startswith("norm"):
+        trainer, hp, state = _trainer(env, num_envs, evaluation=mode.endswith("evaluation"), variant="brax_like_norm")
+        t = time.perf_counter()
+        if mode == "norm":
+            jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2).compile()
+        else:
+            _lower_seeds(trainer, hp, SEEDS).compile()
+        return time.perf_counter() - t
     trainer, hp, state = _trainer(env, num_envs, evaluation=mode == "evaluation")
     t = time.perf_counter()
     jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2).compile()
@@ -96,10 +127,12 @@ def _print_sizes(env: str, num_envs: int) -> dict:
 
 def describe(mode: str, seconds: float) -> str:
     what = {"with": "the start draw as it is", "forward": "every reset by the full forward pass",
-            "without": "no start draw", "evaluation": "the start draw and an evaluation every iteration"}[mode]
+            "without": "no start draw", "evaluation": "the start draw and an evaluation every iteration",
+            "norm": "brax_like_norm, one run", "norm_seeds": f"brax_like_norm, {SEEDS} seeds vmapped",
+            "norm_seeds_evaluation": f"brax_like_norm, {SEEDS} seeds vmapped, with the evaluation"}[mode]
     return f"{mode:8s} {what}: lower + compile run {seconds:.1f} s"
 
 
 if __name__ == "__main__":
-    sys.exit(fresh.main("benchmarks.compile_parts", __doc__, ("with", "forward", "without", "evaluation"), one, describe,
+    sys.exit(fresh.main("benchmarks.compile_parts", __doc__, MODES, one, describe,
                         before=_print_sizes))

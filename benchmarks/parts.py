@@ -51,7 +51,8 @@ PARTS: dict[str, Part] = {
     "iteration_flops": Part("FLOPs of an Ant and a Humanoid iteration besides the physics (any card; add the rates with --)",
                             (Step("iteration_flops", ("--env", "brax_ant"), "ant"),
                              Step("iteration_flops", ("--env", "brax_humanoid"), "humanoid"))),
-    "compile_parts": Part("Ant's training program: StableHLO sizes, and its compile with each start draw and with the evaluation",
+    "compile_parts": Part("Ant's training program: StableHLO sizes, and its compile with each start draw, with the evaluation, "
+                          "and time_to_score's program (brax_like_norm, 3 seeds vmapped) with and without it",
                           (Step("compile_parts", ("--env", "brax_ant", "--envs", "4096", "--tries", "1")),)),
     "compile_flags": Part("Ant's cold compile by default, without GPU autotuning and with command buffers",
                           (Step("compile_flags", ("--env", "brax_ant", "--envs", "4096", "--tries", "1")),)),

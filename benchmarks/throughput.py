@@ -40,9 +40,10 @@ from experiments import compile_cache
 from experiments.files import library_versions, write_atomic
 from ppo_jax import Config, HParams, make_trainer, stack
 
-def small_brax_ant(env: str, num_envs: int, **config) -> tuple[Config, HParams]:
-    """Brax's Ant config at `num_envs` envs and 4 iterations (for compile studies); `config` overrides."""
-    cfg_kw, hp_kw = BRAX_CONFIGS["brax_ant"]
+def small_brax_ant(env: str, num_envs: int, variant: str = "brax_config", **config) -> tuple[Config, HParams]:
+    """Brax's Ant config with `variant`'s changes at `num_envs` envs and 4 iterations (for compile
+    studies); `config` overrides."""
+    cfg_kw, hp_kw = brax_config("brax_ant", variant)
     cfg = Config(env=env, total_env_steps=num_envs * cfg_kw["num_steps"] * 4,
                  **dict(cfg_kw, num_envs=num_envs, **config))
     return cfg, HParams.make(**hp_kw)
