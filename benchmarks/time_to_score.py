@@ -2,6 +2,7 @@
 
     python -m benchmarks.time_to_score [--env brax_ant] [--steps 20000000] [--seeds 1,3,8]
                                        [--variants brax_like_norm] [--brax-seeds 1] [--evals 21]
+                                       [--evaluation inside|apart]
                                        [--resume JSON ...] [--max-seconds S] [--tiny] [--out DIR]
 
 Brax PPO runs first, once per `--brax-seeds` seed, with its deterministic evaluation
@@ -15,7 +16,12 @@ tanh-squashed Gaussian of state-dependent std, `brax_like_unroll` that and Brax'
 ε, `brax_like_adv` that and Brax's advantage form and dropped truncations, `brax_like_norm`
 that and Brax's observation statistics, updated before the losses and unclipped) each count of
 `--seeds` vmapped in one program, trained in chunks of eval_every iterations so that every
-evaluation has a host-side time. For each:
+evaluation has a host-side time. `--evaluation apart` compiles the training program without
+the evaluation and `Trainer.evaluate` as its own program on a second thread at the same time
+(XLA's compile releases the GIL), then evaluates a copy of each chunk's policy once that program
+is ready, while the card trains on: the same episodes as inside (the same keys and states), with
+its compile off the path to the first chunk; each evaluation's time is when its result is on the
+host. For each:
   time_to_score_s         from the run's start (compile included) to the first evaluation at
                           or above the score; for vmapped seeds, per seed, the mean over seeds
                           and the last seed to get there;
@@ -38,10 +44,12 @@ import argparse
 import datetime
 import json
 import os
+import threading
 import time
 from pathlib import Path
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 import envs
@@ -50,7 +58,7 @@ from benchmarks.brax_config import DEFAULT_VARIANT, VARIANTS, brax_config, varia
 from experiments.files import library_versions, write_atomic
 from experiments.preflight import strict_json
 from experiments.stats import final_stats
-from ppo_jax import Config, HParams, evaluation, make_trainer, stack
+from ppo_jax import Config, HParams, make_trainer, stack
 
 MILESTONES = (5_000_000, 10_000_000, 20_000_000)
 EVAL = dict(eval_envs=128, eval_steps=1000)  # Brax's protocol
@@ -133,31 +141,71 @@ def ppo_config(env: str, steps: int, evals: int, tiny: bool, variant: str = "bra
         HParams.make(**hp_kw)
 
 
-def ppo_row(cfg: Config, hp: HParams, seeds: int, variant: str = "brax_config") -> dict:
-    """ppo_jax's `seeds` runs vmapped, in chunks of eval_every iterations, timed per chunk."""
+def _snapshot(state):
+    """A copy of what `Trainer.evaluate` reads of a state (its params, obs_stats and key), made
+    before the next chunk takes the state's buffers."""
+    return jax.tree.map(jnp.copy, state.replace(env_state=None, opt_state=None, outer_state=None, returns=None))
+
+
+def ppo_row(cfg: Config, hp: HParams, seeds: int, variant: str = "brax_config", apart: bool = False) -> dict:
+    """ppo_jax's `seeds` runs vmapped, in chunks of eval_every iterations, timed per evaluation;
+    with `apart`, the evaluation compiled as its own program beside the training's (module doc)."""
     start = t0 = time.perf_counter()
-    trainer = make_trainer(cfg)
+    trainer = make_trainer(cfg.replace(eval_every=0) if apart else cfg)
     setup_s = time.perf_counter() - t0
     hps = stack([hp] * seeds)
     keys = jax.vmap(jax.random.key)(np.arange(seeds, dtype=np.uint32))
     t0 = time.perf_counter()
     state = jax.jit(jax.vmap(trainer.init))(keys, hps)
+    evaluator = {}
+    if apart:
+        def compile_evaluation():
+            try:
+                evaluator["compiled"] = jax.jit(jax.vmap(trainer.evaluate)).lower(_snapshot(state), hps).compile()
+                evaluator["s"] = time.perf_counter() - t0
+            except BaseException as e:  # raised again on the main thread
+                evaluator["error"] = e
+        thread = threading.Thread(target=compile_evaluation, daemon=True)
+        thread.start()
     run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None)), static_argnums=2, donate_argnums=0)
     compiled = run.lower(state, hps, cfg.eval_every).compile()
     compile_s = time.perf_counter() - t0
-    steps, times, returns = [], [], []
-    for _ in range(cfg.num_iterations // cfg.eval_every):
+    steps, times, returns, pending = [], [], [], []
+
+    def evaluate(upto: int):
+        """Evaluate the pending snapshots until at most `upto` are left, recording each result's time."""
+        while len(pending) > upto:
+            step, snap = pending.pop(0)
+            r = np.asarray(jax.device_get(evaluator["compiled"](snap, hps)["eval_return"]), dtype=float)
+            times.append(time.perf_counter() - t0)
+            steps.append(step)
+            returns.append(r)
+
+    for chunk in range(1, cfg.num_iterations // cfg.eval_every + 1):
         state, m = compiled(state, hps)
-        m = jax.device_get(m)
-        times.append(time.perf_counter() - t0)
-        steps.append(int(m["env_steps"][0, -1]))
-        returns.append(np.asarray(m["eval_return"][:, -1], dtype=float))
+        if not apart:
+            m = jax.device_get(m)
+            times.append(time.perf_counter() - t0)
+            steps.append(int(m["env_steps"][0, -1]))
+            returns.append(np.asarray(m["eval_return"][:, -1], dtype=float))
+            continue
+        pending.append((chunk * cfg.eval_every * cfg.batch_size, _snapshot(state)))
+        if "compiled" in evaluator:
+            evaluate(0)
+        else:
+            jax.block_until_ready(m["env_steps"])  # the card trains while the evaluation compiles
+    if apart:
+        thread.join()
+        if "error" in evaluator:
+            raise evaluator["error"]
+        evaluate(0)
     wall_s = time.perf_counter() - t0
     returns = np.stack(returns)  # [evals, seeds]
     times = np.asarray(times)
     mean = returns.mean(axis=1)
-    eval_s = eval_seconds(trainer, state, hps, cfg)
-    return {"variant": variant, "action_dist": cfg.action_dist, "hparams": hp.to_json(), "seeds": seeds,
+    eval_s = eval_seconds(trainer, state, hps)
+    extra = {"evaluation": "apart", "evaluation_compiled_s": evaluator["s"]} if apart else {}
+    return {"variant": variant, **extra, "action_dist": cfg.action_dist, "hparams": hp.to_json(), "seeds": seeds,
             "setup_s": setup_s, "compile_s": compile_s, "wall_s": wall_s,
             "steady_env_steps_per_s": seeds * (steps[-1] - steps[0]) / max(times[-1] - times[0], 1e-9)
             if len(steps) > 1 else None,
@@ -183,20 +231,16 @@ def scored(row: dict, score: float | None) -> dict:
             "steady_time_to_score_s": {"per_seed": [steady(s) for s in per_seed], "all_seeds": steady(all_s)}}
 
 
-def eval_seconds(trainer, state, hps, cfg: Config) -> float:
-    """Seconds of one in-program evaluation of every run, compiled and timed apart (best of 2)."""
-    limit = cfg.eval_steps or trainer.env.max_episode_steps
-    env = trainer.env
-
-    def one(s, hp, key):
-        return evaluation.play(env.env, limit, lambda obs: trainer.greedy(s, obs, hp), key, cfg.eval_envs).returns
-
-    play = jax.jit(jax.vmap(one, in_axes=(0, 0, None)))
-    jax.block_until_ready(play(state, hps, jax.random.key(0)))
+def eval_seconds(trainer, state, hps) -> float:
+    """Seconds of one evaluation of every run (`Trainer.evaluate`, the in-program evaluation on
+    its own), compiled and timed apart (best of 2)."""
+    play = jax.jit(jax.vmap(trainer.evaluate))
+    snap = _snapshot(state)
+    jax.block_until_ready(play(snap, hps))
     best = float("inf")
-    for k in (1, 2):
+    for _ in range(2):
         t = time.perf_counter()
-        jax.block_until_ready(play(state, hps, jax.random.key(k)))
+        jax.block_until_ready(play(snap, hps))
         best = min(best, time.perf_counter() - t)
     return best
 
@@ -239,8 +283,18 @@ def _final(per_seed) -> str:
     return f"{mean:.1f}" + (f" [{low:.1f}, {high:.1f}]" if len(per_seed) > 1 else "")
 
 
+def _label(variant: str, evaluation: str) -> str:
+    """A ppo_jax row's name in a study: its variant, and how it evaluated where not inside."""
+    return variant if evaluation == "inside" else f"{variant}, evaluation {evaluation}"
+
+
+def _key(row: dict) -> tuple[str, int]:
+    return _label(row.get("variant", "brax_config"), row.get("evaluation", "inside")), row["seeds"]
+
+
 def _name(row: dict) -> str:
-    return f"ppo_jax {row.get('variant', 'brax_config')} × {row['seeds']}"
+    label, seeds = _key(row)
+    return f"ppo_jax {label} × {seeds}"
 
 
 def _s(x) -> str:
@@ -285,7 +339,7 @@ def earlier(paths: list[str], env: str, steps: int, evals: int, tiny: bool) -> t
             brax[run["settings"]["seed"]] = {k: run[k] for k in ("env", "steps", "wall_s", "steady_env_steps_per_s",
                                                                    "final_eval_return", "curve", "times_s", "settings")}
         for row in old.get("ppo_jax", []):
-            ppo[(row.get("variant", "brax_config"), row["seeds"])] = row
+            ppo[_key(row)] = row
     if len(cards) > 1:
         raise SystemExit(f"time_to_score: --resume files ran on different cards ({', '.join(sorted(cards))}); "
                          "times compare only on one")
@@ -321,6 +375,8 @@ def main(argv=None) -> int:
     p.add_argument("--variants", default=DEFAULT_VARIANT, type=variants_arg, help=f"ppo_jax variants, of {', '.join(VARIANTS)}; or none")
     p.add_argument("--brax-seeds", default="1", help="Brax PPO's seeds, one run each; or none")
     p.add_argument("--evals", type=int, default=21, help="evaluations per run, the first at step 0 for Brax")
+    p.add_argument("--evaluation", choices=("inside", "apart"), default="inside",
+                   help="ppo_jax's evaluation compiled into the training program, or as its own program beside it")
     p.add_argument("--resume", action="append", default=[], metavar="JSON",
                    help="an earlier time_to_score.json of this task and grid: its runs are kept, only the "
                         "missing ones run (repeat to merge several)")
@@ -343,7 +399,7 @@ def main(argv=None) -> int:
     configs = {v: ppo_config(a.env, a.steps, a.evals, a.tiny, v) for v in variants}  # refused here, before any compile
     brax, ppo, card = earlier(a.resume, a.env, a.steps, a.evals, a.tiny)
     todo_brax = [s for s in brax_seeds if s not in brax]
-    todo_ppo = [(v, n) for v in variants for n in seeds if (v, n) not in ppo]
+    todo_ppo = [(v, n) for v in variants for n in seeds if (_label(v, a.evaluation), n) not in ppo]
     here = jax.devices()[0].device_kind
     if card is not None and card != here and (todo_brax or todo_ppo):
         raise SystemExit(f"time_to_score: --resume: the earlier runs are on {card}, this card is {here}: "
@@ -381,8 +437,8 @@ def main(argv=None) -> int:
                   f"{brax[s]['wall_s']:.1f} s", flush=True)
         else:
             variant, n = piece
-            ppo[piece] = r = ppo_row(*configs[variant], n, variant)
-            print(f"PPO_JAX {variant} × {n}: final eval return {_final(r['final_eval_return']['per_seed'])} in "
+            ppo[_label(variant, a.evaluation), n] = r = ppo_row(*configs[variant], n, variant, a.evaluation == "apart")
+            print(f"PPO_JAX {_label(variant, a.evaluation)} × {n}: final eval return {_final(r['final_eval_return']['per_seed'])} in "
                   f"{r['wall_s']:.1f} s (compile {r['compile_s']:.1f} s, one evaluation {r['eval_s']:.3f} s)",
                   flush=True)
         save()

@@ -34,9 +34,9 @@ class _Playing(NamedTuple):
 
 
 def eval_key(key: jax.Array) -> jax.Array:
-    """The key of the evaluation that follows a training iteration started with `key`.
-
-    A fold-in, not a split, so the training's own stream is the same with evaluation on or off.
+    """The key of the evaluation of a training state whose key is `key` (the one the next
+    iteration would split). A fold-in, not a split, so the training's own stream is the same with
+    evaluation on or off.
     """
     return jax.random.fold_in(key, EVAL_STREAM)
 

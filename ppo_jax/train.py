@@ -18,8 +18,9 @@ after its last step (Brax PPO's advantage); the iteration's own GAE then only fe
 
 With `Config.eval_every`, every eval_every-th iteration ends with a deterministic evaluation
 of the updated policy (`evaluation.play` on `eval_envs` fresh envs), logged as `eval_return`
-and `eval_length` (NaN on the other iterations); its key is folded from the iteration's, so
-the training's numbers are the same with it on or off.
+and `eval_length` (NaN on the other iterations); its key is folded from the updated state's,
+so the training's numbers are the same with it on or off, and `Trainer.evaluate` on the state
+an iteration returns plays the same episodes outside the program.
 """
 from __future__ import annotations
 
@@ -43,7 +44,9 @@ class Trainer(NamedTuple):
 
     `policy(state, obs, hp)` is the trained policy's distribution for raw observations, with
     the state's normalizer statistics; `greedy(state, obs, hp)` its deterministic action as the
-    env takes it (what evaluation plays).
+    env takes it (what evaluation plays). `evaluate(state, hp)` is the in-program evaluation on
+    its own: {"eval_return", "eval_length"} of the state's policy, by the key the program uses
+    after the iteration that returned `state` (only its params, obs_stats and key are read).
     """
 
     config: Config
@@ -55,6 +58,7 @@ class Trainer(NamedTuple):
     train: Callable[[jax.Array, HParams], tuple[TrainState, dict]]
     policy: Callable
     greedy: Callable
+    evaluate: Callable[[TrainState, HParams], dict]
 
 
 def adapt_beta(beta, kl, target):
@@ -149,9 +153,9 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
 
     eval_steps = config.eval_steps or env.max_episode_steps
 
-    def evaluate(state, key, hp, due):
-        played = evaluation.play(env.env, eval_steps, lambda obs: greedy(state, obs, hp), key, config.eval_envs,
-                                 run=due)
+    def evaluate(state, hp, due=True):
+        played = evaluation.play(env.env, eval_steps, lambda obs: greedy(state, obs, hp),
+                                 evaluation.eval_key(state.key), config.eval_envs, run=due)
         return {"eval_return": jnp.where(due, played.returns.mean(), jnp.nan),
                 "eval_length": jnp.where(due, played.lengths.mean(), jnp.nan)}
 
@@ -244,7 +248,7 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
                                   returns=returns, beta=beta, key=key, iteration=state.iteration + 1)
         if config.eval_every:
             due = new_state.iteration % config.eval_every == 0
-            metrics |= evaluate(new_state, evaluation.eval_key(state.key), hp, due)
+            metrics |= evaluate(new_state, hp, due)
         return new_state, metrics
 
     def run(state, hp, num_iterations: int):
@@ -253,7 +257,7 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
     def train(key, hp):
         return run(init(key, hp), hp, n_iter)
 
-    return Trainer(config, env, nets, init, step, run, train, policy, greedy)
+    return Trainer(config, env, nets, init, step, run, train, policy, greedy, evaluate)
 
 
 def make_train(config: Config):

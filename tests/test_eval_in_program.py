@@ -40,7 +40,7 @@ def test_in_program_evaluation_equals_a_step_by_step_loop(env, cap):
     s1, m1 = step(trainer.init(jax.random.key(3), hp), hp)
     s2, m2 = step(s1, hp)
     assert np.isnan(m1["eval_return"]) and np.isnan(m1["eval_length"])  # not due at iteration 1
-    episodes = [_loop_episode(trainer, s2, hp, k, cap) for k in jax.random.split(eval_key(s1.key), 3)]
+    episodes = [_loop_episode(trainer, s2, hp, k, cap) for k in jax.random.split(eval_key(s2.key), 3)]
     returns, lengths = np.array(episodes).T
     np.testing.assert_allclose(float(m2["eval_return"]), returns.mean(), rtol=1e-5)
     np.testing.assert_allclose(float(m2["eval_length"]), lengths.mean(), rtol=1e-6)
@@ -48,6 +48,21 @@ def test_in_program_evaluation_equals_a_step_by_step_loop(env, cap):
         assert lengths.min() < cap
     else:
         assert np.all(lengths == cap)
+
+
+def test_evaluate_apart_from_the_program_plays_what_the_program_does():
+    """`Trainer.evaluate` on the state an iteration returned, with only its params, obs_stats and
+    key kept, gives that iteration's in-program eval_return and eval_length."""
+    cfg = TINY.replace(env="pendulum", max_episode_steps=None, eval_every=2, eval_envs=3, eval_steps=25)
+    trainer = make_trainer(cfg)
+    hp = HParams.make(norm_obs=1.0)
+    state, m = jax.jit(trainer.run, static_argnums=2)(trainer.init(jax.random.key(4), hp), hp, 4)
+    snapshot = state.replace(env_state=None, opt_state=None, outer_state=None, returns=None)
+    apart = jax.jit(trainer.evaluate)(snapshot, hp)
+    for name in ("eval_return", "eval_length"):
+        np.testing.assert_allclose(float(apart[name]), float(m[name][-1]), rtol=1e-6, err_msg=name)
+    other = jax.jit(trainer.evaluate)(snapshot.replace(key=jax.random.key(9)), hp)  # other starts
+    assert float(other["eval_return"]) != float(apart["eval_return"])
 
 
 def test_training_is_bitwise_the_same_with_evaluation_on_and_off(tiny_trainer, tiny_train, assert_trees_equal):
