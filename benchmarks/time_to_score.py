@@ -350,11 +350,16 @@ def expected_seconds(piece, brax: dict, ppo: dict) -> float | None:
     """A piece's likely wall-clock from the runs so far, 10% over: ("brax", seed) as the slowest
     Brax PPO run, (variant, seeds) as the slowest ppo_jax row of that many seeds, from its setup
     to its timed evaluation (rows written before `total_s`: a minute for that evaluation's
-    compile); None where no such run exists yet."""
+    compile), or where there is none, as the quickest row of more seeds (vmapping fewer seeds
+    takes no longer); None where no such run exists yet."""
     if piece[0] == "brax":
         walls = [r["wall_s"] for r in brax.values()]
     else:
-        walls = [r.get("total_s", r["setup_s"] + r["wall_s"] + 60.0) for r in ppo.values() if r["seeds"] == piece[1]]
+        total = lambda r: r.get("total_s", r["setup_s"] + r["wall_s"] + 60.0)
+        walls = [total(r) for r in ppo.values() if r["seeds"] == piece[1]]
+        more = [total(r) for r in ppo.values() if r["seeds"] > piece[1]]
+        if not walls and more:
+            walls = [min(more)]
     return 1.1 * max(walls) if walls else None
 
 

@@ -290,6 +290,7 @@ def test_time_to_score_budget_starts_only_the_runs_that_fit(tmp_path, capsys):
     assert tts.expected_seconds(("brax_like_norm", 3), brax, ppo) == pytest.approx(220.0)
     assert tts.expected_seconds(("brax_like_norm", 1), brax, ppo) == pytest.approx(1.1 * (1.0 + 50.0 + 60.0))
     assert tts.expected_seconds(("brax_like_norm", 8), brax, ppo) is None
+    assert tts.expected_seconds(("brax_like_norm", 2), brax, ppo) == pytest.approx(220.0)  # the 3-seed row bounds it
     assert tts.fits(("brax", 3), brax, ppo, 140.0, first=False)
     assert not tts.fits(("brax", 3), brax, ppo, 130.0, first=True)
     # no estimate: only as a call's first run; no budget: everything
