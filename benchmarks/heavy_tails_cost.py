@@ -3,11 +3,16 @@
     python -m benchmarks.heavy_tails_cost [--preset quick] [--env pendulum] [--iterations 6] [--out DIR]
     python -m benchmarks run heavy_tails_cost      # the paper preset on inverted_pendulum
 
-The `heavy_tails` sweep's main program (PPO, PPO-NOCLIP, ROBUST-PPO-NOCLIP, advantage clipping;
-not A2C's) for --iterations iterations in 2 chunks, compile cache off, in one process:
-  on   as the preset runs it (`tail_every`, `robust_grads` as the preset sets them)
-  off  `tail_every=0, robust_grads=False` and every run's `gmom=0`: plain PPO's program
-It prints and writes (heavy_tails_cost.json) each mode's compile seconds and env steps/s.
+Two of the `heavy_tails` sweep's programs for --iterations iterations in 2 chunks, compile cache
+off, in one process:
+  diagnostics  the main one (PPO, PPO-NOCLIP, advantage clipping) as the preset runs it (`tail_every`)
+  robust       ROBUST-PPO-NOCLIP's, with the per-sample gradients GMOM takes at every step
+               (`robust_grads`) and the diagnostics
+  off          the main one with `tail_every=0`: plain PPO's program
+  shared       the main one's runs and ROBUST-PPO-NOCLIP's in one program with `robust_grads`
+               (GMOM a traced switch of one program: every run pays for the per-sample gradients)
+It prints and writes (heavy_tails_cost.json) each mode's compile seconds and env steps/s, and
+each run's rate against `off`'s (the programs hold different numbers of runs).
 """
 from __future__ import annotations
 
@@ -20,23 +25,25 @@ from experiments import backend
 
 
 def measure(preset: str, env: str | None, iterations: int) -> list[dict]:
-    """[{mode, compile_s, env_steps_per_s, runs, batch}] for the diagnostics on, then off."""
+    """[{mode, compile_s, env_steps_per_s, runs, batch}] for diagnostics, robust, off and shared."""
     from experiments import plan, runner
     from experiments.progress import QuietProgress
+    from experiments.sweeps import heavy_tails
 
+    main, robust = (), tuple(heavy_tails.ROBUST_CONFIG.items())
     p0 = plan.plan("heavy_tails", preset=preset, env=env)
-    main = ()  # the program of every variant but A2C
     batch = p0.configs[(p0.envs[0], main)].batch_size
     p = plan.plan("heavy_tails", preset=preset, env=env, steps=iterations * batch)
+    both = sorted(p.programs[main] + p.programs[robust])
     out = []
-    for on in (True, False):
-        configs = {k: c if on else c.replace(tail_every=0, robust_grads=False) for k, c in p.configs.items()}
-        hparams = [h if on else h.replace(gmom=0 * h.gmom) for h in p.hparams]
-        q = dataclasses.replace(p, programs={main: p.programs[main]}, configs=configs, hparams=hparams)
-        result = runner.run_plan(q, QuietProgress(), chunks=2)
-        (t,) = result.timings.values()
-        out.append({"mode": "on" if on else "off", "compile_s": t["compile_s"],
-                    "env_steps_per_s": t["env_steps_per_s"], "runs": len(p.programs[main]), "batch": batch})
+    for mode, key, runs, change in (("diagnostics", main, p.programs[main], lambda c: c),
+                                    ("robust", robust, p.programs[robust], lambda c: c),
+                                    ("off", main, p.programs[main], lambda c: c.replace(tail_every=0)),
+                                    ("shared", main, both, lambda c: c.replace(robust_grads=True))):
+        q = dataclasses.replace(p, programs={key: runs}, configs={k: change(c) for k, c in p.configs.items()})
+        (t,) = runner.run_plan(q, QuietProgress(), chunks=2).timings.values()
+        out.append({"mode": mode, "compile_s": t["compile_s"], "env_steps_per_s": t["env_steps_per_s"],
+                    "runs": len(runs), "batch": batch})
     return out
 
 
@@ -61,12 +68,12 @@ def main(argv=None) -> int:
     tmp = args.out / "heavy_tails_cost.json.tmp"
     tmp.write_text(strict_json(record, indent=2))
     tmp.replace(args.out / "heavy_tails_cost.json")
+    per_run = lambda r: r["env_steps_per_s"] / r["runs"]
+    off = next(r for r in rows if r["mode"] == "off")
     for r in rows:
-        print(f"diagnostics {r['mode']:3s}: compile {r['compile_s']:.1f} s, {r['env_steps_per_s']:,.0f} env steps/s "
-              f"({r['runs']} runs)")
-    on, off = rows
-    print(f"on/off: {off['env_steps_per_s'] / on['env_steps_per_s']:.1f}x slower, "
-          f"{on['compile_s'] / off['compile_s']:.1f}x longer compile")
+        print(f"{r['mode']:11s}: compile {r['compile_s']:.1f} s, {r['env_steps_per_s']:,.0f} env steps/s over "
+              f"{r['runs']} runs; a run {per_run(off) / per_run(r):.1f}x slower than off, "
+              f"compile {r['compile_s'] / off['compile_s']:.1f}x")
     return 0
 
 

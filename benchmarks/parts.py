@@ -60,7 +60,7 @@ PARTS: dict[str, Part] = {
                         tuple(Step("determinism", ("--repeats", "2", "--", "classic", "--preset", "paper", "--env", "hopper",
                                                    "--seeds", "2", "--steps", "16384", "--progress", "2"), sub, flags)
                               for sub, flags in (("plain", ""), ("deterministic_ops", "--xla_gpu_deterministic_ops=true")))),
-    "heavy_tails_cost": Part("the heavy_tails paper program on inverted_pendulum with the diagnostics and GMOM on and off",
+    "heavy_tails_cost": Part("the heavy_tails paper programs on inverted_pendulum: with the diagnostics, ROBUST-PPO-NOCLIP's, plain, and all runs in one",
                              (Step("heavy_tails_cost", ("--preset", "paper", "--env", "inverted_pendulum",
                                                         "--iterations", "4")),)),
     "contact_census": Part("which candidate collision pairs of each MJX task touch, under random, bang-bang, zero and trained policies (any CPU)",

@@ -203,7 +203,7 @@ def ppo_row(cfg: Config, hp: HParams, seeds: int, variant: str = "brax_config", 
     returns = np.stack(returns)  # [evals, seeds]
     times = np.asarray(times)
     mean = returns.mean(axis=1)
-    eval_s = eval_seconds(trainer, state, hps)
+    eval_s = eval_seconds(trainer, state, hps, evaluator.get("compiled"))
     extra = {"evaluation": "apart", "evaluation_compiled_s": evaluator["s"]} if apart else {}
     return {"variant": variant, **extra, "action_dist": cfg.action_dist, "hparams": hp.to_json(), "seeds": seeds,
             "setup_s": setup_s, "compile_s": compile_s, "wall_s": wall_s,
@@ -231,10 +231,10 @@ def scored(row: dict, score: float | None) -> dict:
             "steady_time_to_score_s": {"per_seed": [steady(s) for s in per_seed], "all_seeds": steady(all_s)}}
 
 
-def eval_seconds(trainer, state, hps) -> float:
+def eval_seconds(trainer, state, hps, play=None) -> float:
     """Seconds of one evaluation of every run (`Trainer.evaluate`, the in-program evaluation on
-    its own), compiled and timed apart (best of 2)."""
-    play = jax.jit(jax.vmap(trainer.evaluate))
+    its own; `play` where it is compiled already), compiled and timed apart (best of 2)."""
+    play = play or jax.jit(jax.vmap(trainer.evaluate))
     snap = _snapshot(state)
     jax.block_until_ready(play(snap, hps))
     best = float("inf")

@@ -38,8 +38,12 @@ def test_variants_are_table_1():
     assert clip == ppo | {"adv_clip": ht.ADV_CLIP}
     configs = {key: c for (e, key), c in p.configs.items() if e == "hopper"}
     main, a2c_config = configs[()], configs[tuple(ht.A2C_CONFIG.items())]
+    robust_config = configs[tuple(ht.ROBUST_CONFIG.items())]
     assert (main.num_envs, main.num_steps, main.num_minibatches, main.num_epochs) == (64, 32, 32, 10)
-    assert (main.gmom_blocks, main.gmom_iterations, main.tail_every, main.robust_grads) == (8, 100, 10, True)
+    assert (main.gmom_blocks, main.gmom_iterations, main.tail_every, main.robust_grads) == (8, 100, 10, False)
+    assert robust_config == main.replace(robust_grads=True)  # only ROBUST-PPO-NOCLIP pays for per-sample gradients
+    robust_runs = {p.runs[i]["variant"] for i in p.programs[tuple(ht.ROBUST_CONFIG.items())]}
+    assert robust_runs == {ht.ROBUST} and ht.ROBUST not in {p.runs[i]["variant"] for i in p.programs[()]}
     assert a2c_config.num_minibatches == 1 and a2c_config.batch_size == main.batch_size
     assert a2c_config.num_iterations == main.num_iterations == 488
 

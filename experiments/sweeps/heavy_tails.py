@@ -2,8 +2,10 @@
 Heavy-tailed Gradients": PPO, PPO-NOCLIP, ROBUST-PPO-NOCLIP (GMOM), PPO with advantage clipping
 and A2C at its Table 1 settings, with the heavy-tail diagnostics on; its Figs. 2, 3, 5, 8, 11, 12, 18.
 
-Every variant but A2C differs only in traced hyperparameters; A2C (one minibatch, one epoch) is a
-program of its own with the same batch, so its iterations match. docs/heavy_tails.md has the rest.
+The variants differ in traced hyperparameters, in three programs of the same batch, so that their
+iterations match: ROBUST-PPO-NOCLIP's has the per-sample gradients that GMOM needs at every step
+(`Config.robust_grads`), which no other variant pays for; A2C's takes one minibatch; the rest share
+one. docs/heavy_tails.md has the rest.
 """
 from __future__ import annotations
 
@@ -32,6 +34,7 @@ PPO_HP = {"lr": 3e-4, "lr_critic": 3e-4, "vf_coef": 2.0, "clip_surrogate": 1, "c
 NOCLIP_HP = {"lr": 8e-5, "lr_critic": 8e-5, "vf_coef": 2.0, "clip_surrogate": 0, "clip_value": 0, "clip_grad": 0,
              "gmom": 0, "adv_clip": None}
 ROBUST_HP = NOCLIP_HP | {"gmom": 1}
+ROBUST_CONFIG = {"robust_grads": True}  # per-sample gradients at every step: its own program
 # A2C: Eq. 6, one on-policy step per batch; with one epoch every ratio is 1, so the surrogate is A·log π's.
 A2C_HP = PPO_HP | {"clip_surrogate": 0, "clip_value": 0, "epochs": 1}
 A2C_CONFIG = {"num_minibatches": 1}
@@ -43,14 +46,15 @@ def adv_clip_label(c: float) -> str:
 
 def _lr_vf(family: str, hp: dict, lr: float, vf: float) -> Variant:
     base = hp["lr"] == lr and hp["vf_coef"] == vf
-    return Variant(family if base else f"{family} lr={lr:g} c={vf:g}", hp | {"lr": lr, "lr_critic": lr, "vf_coef": vf})
+    return Variant(family if base else f"{family} lr={lr:g} c={vf:g}", hp | {"lr": lr, "lr_critic": lr, "vf_coef": vf},
+                   ROBUST_CONFIG if family == ROBUST else {})
 
 
 def variants(grid: bool) -> list[Variant]:
     """The paper's four algorithms and A2C; grid: Table 1's lr × value-coefficient sweep of the three
     PPO variants, and advantage clipping at each of ADV_CLIPS."""
     clips = ADV_CLIPS if grid else (ADV_CLIP,)
-    out = [Variant(PPO, PPO_HP), Variant(NOCLIP, NOCLIP_HP), Variant(ROBUST, ROBUST_HP)]
+    out = [Variant(PPO, PPO_HP), Variant(NOCLIP, NOCLIP_HP), Variant(ROBUST, ROBUST_HP, ROBUST_CONFIG)]
     if grid:
         out = [_lr_vf(f, hp, lr, vf) for f, hp in ((PPO, PPO_HP), (NOCLIP, NOCLIP_HP), (ROBUST, ROBUST_HP))
                for lr in PAPER_LRS for vf in PAPER_VF_COEFS]
@@ -331,7 +335,7 @@ SWEEP = Sweep(
     variants=variants,
     swept=("lr", "vf_coef", "clip_surrogate", "clip_value", "clip_grad", "gmom", "adv_clip", "epochs"),
     report=report,
-    config={"robust_grads": True, "tail_every": 10, "gmom_blocks": 8, "gmom_iterations": 100},
+    config={"tail_every": 10, "gmom_blocks": 8, "gmom_iterations": 100},
     presets={
         "quick": Preset(description=("Pendulum-v1, 3 seeds, 100k steps (16 envs × 128 steps, 8 minibatches): "
                                      "about 20 minutes on a 2-core CPU"),
