@@ -22,7 +22,7 @@ import sys
 
 from benchmarks import fresh
 
-CB = "FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,CONDITIONAL,WHILE"
+CB = "FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,CONDITIONAL,WHILE"  # XLA command buffers (CUDA graphs) of every kind
 MODES = {"default": "", "autotune0": "--xla_gpu_autotune_level=0",
          "cb": f"--xla_gpu_enable_command_buffer={CB}"}
 

@@ -3,7 +3,9 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-CB = "--xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,CONDITIONAL,WHILE"
+from benchmarks.compile_flags import CB as COMMAND_BUFFERS
+
+CB = f"--xla_gpu_enable_command_buffer={COMMAND_BUFFERS}"
 
 
 class Step(NamedTuple):

@@ -2,7 +2,7 @@
 
     python -m benchmarks.time_to_score [--env brax_ant] [--steps 20000000] [--seeds 1,3,8]
                                        [--variants brax_like_norm] [--brax-seeds 1] [--evals 21]
-                                       [--evaluation inside|apart]
+                                       [--evaluation inside|apart|apart_cb]
                                        [--resume JSON ...] [--max-seconds S] [--tiny] [--out DIR]
 
 Brax PPO runs first, once per `--brax-seeds` seed, with its deterministic evaluation
@@ -21,7 +21,9 @@ the evaluation and `Trainer.evaluate` as its own program on a second thread at t
 (XLA's compile releases the GIL), then evaluates a copy of each chunk's policy once that program
 is ready, while the card trains on: the same episodes as inside (the same keys and states), with
 its compile off the path to the first chunk; each evaluation's time is when its result is on the
-host. For each:
+host. `apart_cb` compiles that evaluation program with XLA's command buffers (CUDA graphs,
+`compile_flags.CB`), which replay each step's kernels of its 1000-step loop at once, and the
+training program without them (they slowed Ant's training). For each:
   time_to_score_s         from the run's start (compile included) to the first evaluation at
                           or above the score; for vmapped seeds, per seed, the mean over seeds
                           and the last seed to get there;
@@ -54,6 +56,7 @@ import numpy as np
 
 import envs
 from benchmarks import brax_ppo
+from benchmarks.compile_flags import CB
 from benchmarks.brax_config import DEFAULT_VARIANT, VARIANTS, brax_config, variants_arg
 from experiments.files import library_versions, write_atomic
 from experiments.preflight import strict_json
@@ -147,9 +150,14 @@ def _snapshot(state):
     return jax.tree.map(jnp.copy, state.replace(env_state=None, opt_state=None, outer_state=None, returns=None))
 
 
-def ppo_row(cfg: Config, hp: HParams, seeds: int, variant: str = "brax_config", apart: bool = False) -> dict:
+EVALUATIONS = ("inside", "apart", "apart_cb")  # where ppo_jax's evaluation is compiled (module doc)
+
+
+def ppo_row(cfg: Config, hp: HParams, seeds: int, variant: str = "brax_config", evaluation: str = "inside") -> dict:
     """ppo_jax's `seeds` runs vmapped, in chunks of eval_every iterations, timed per evaluation;
-    with `apart`, the evaluation compiled as its own program beside the training's (module doc)."""
+    `evaluation` of EVALUATIONS: compiled into the training program, or as its own beside it."""
+    apart = evaluation != "inside"
+    options = {"xla_gpu_enable_command_buffer": CB} if evaluation == "apart_cb" else None
     start = t0 = time.perf_counter()
     trainer = make_trainer(cfg.replace(eval_every=0) if apart else cfg)
     setup_s = time.perf_counter() - t0
@@ -161,7 +169,8 @@ def ppo_row(cfg: Config, hp: HParams, seeds: int, variant: str = "brax_config", 
     if apart:
         def compile_evaluation():
             try:
-                evaluator["compiled"] = jax.jit(jax.vmap(trainer.evaluate)).lower(_snapshot(state), hps).compile()
+                lowered = jax.jit(jax.vmap(trainer.evaluate)).lower(_snapshot(state), hps)
+                evaluator["compiled"] = lowered.compile(compiler_options=options)
                 evaluator["s"] = time.perf_counter() - t0
             except BaseException as e:  # raised again on the main thread
                 evaluator["error"] = e
@@ -204,7 +213,7 @@ def ppo_row(cfg: Config, hp: HParams, seeds: int, variant: str = "brax_config", 
     times = np.asarray(times)
     mean = returns.mean(axis=1)
     eval_s = eval_seconds(trainer, state, hps, evaluator.get("compiled"))
-    extra = {"evaluation": "apart", "evaluation_compiled_s": evaluator["s"]} if apart else {}
+    extra = {"evaluation": evaluation, "evaluation_compiled_s": evaluator["s"]} if apart else {}
     return {"variant": variant, **extra, "action_dist": cfg.action_dist, "hparams": hp.to_json(), "seeds": seeds,
             "setup_s": setup_s, "compile_s": compile_s, "wall_s": wall_s,
             "steady_env_steps_per_s": seeds * (steps[-1] - steps[0]) / max(times[-1] - times[0], 1e-9)
@@ -380,8 +389,9 @@ def main(argv=None) -> int:
     p.add_argument("--variants", default=DEFAULT_VARIANT, type=variants_arg, help=f"ppo_jax variants, of {', '.join(VARIANTS)}; or none")
     p.add_argument("--brax-seeds", default="1", help="Brax PPO's seeds, one run each; or none")
     p.add_argument("--evals", type=int, default=21, help="evaluations per run, the first at step 0 for Brax")
-    p.add_argument("--evaluation", choices=("inside", "apart"), default="inside",
-                   help="ppo_jax's evaluation compiled into the training program, or as its own program beside it")
+    p.add_argument("--evaluation", choices=EVALUATIONS, default="inside",
+                   help="ppo_jax's evaluation compiled into the training program, or as its own program beside it "
+                        "(apart_cb: with XLA command buffers)")
     p.add_argument("--resume", action="append", default=[], metavar="JSON",
                    help="an earlier time_to_score.json of this task and grid: its runs are kept, only the "
                         "missing ones run (repeat to merge several)")
@@ -442,7 +452,7 @@ def main(argv=None) -> int:
                   f"{brax[s]['wall_s']:.1f} s", flush=True)
         else:
             variant, n = piece
-            ppo[_label(variant, a.evaluation), n] = r = ppo_row(*configs[variant], n, variant, a.evaluation == "apart")
+            ppo[_label(variant, a.evaluation), n] = r = ppo_row(*configs[variant], n, variant, a.evaluation)
             print(f"PPO_JAX {_label(variant, a.evaluation)} × {n}: final eval return {_final(r['final_eval_return']['per_seed'])} in "
                   f"{r['wall_s']:.1f} s (compile {r['compile_s']:.1f} s, one evaluation {r['eval_s']:.3f} s)",
                   flush=True)

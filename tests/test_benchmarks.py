@@ -345,15 +345,16 @@ def test_time_to_score_pieces_merge(tmp_path):
 
 
 def test_time_to_score_evaluation_apart_plays_what_the_program_does():
-    """`--evaluation apart` (the evaluation compiled on a thread as its own program) records the
-    same evaluations at the same steps as the evaluation inside the training program."""
+    """`--evaluation apart` (the evaluation compiled on a thread as its own program; `apart_cb`
+    with command buffers, which only a GPU uses) records the same evaluations at the same steps
+    as the evaluation inside the training program."""
     tts = importlib.import_module("benchmarks.time_to_score")
     cfg = Config(env="pendulum", num_envs=4, num_steps=8, num_minibatches=2, num_epochs=2, total_env_steps=4 * 8 * 6,
                  hidden_sizes=(16, 16), eval_every=2, eval_envs=3, eval_steps=25)
     hp = HParams.make(norm_obs=1.0)
-    inside, apart = tts.ppo_row(cfg, hp, 2), tts.ppo_row(cfg, hp, 2, apart=True)
+    inside, apart = tts.ppo_row(cfg, hp, 2), tts.ppo_row(cfg, hp, 2, evaluation="apart_cb")  # the CPU ignores CB
     assert inside["curve"]["steps"] == apart["curve"]["steps"] == [64, 128, 192]
     np.testing.assert_allclose(apart["curve"]["eval_return"], inside["curve"]["eval_return"], rtol=1e-6)
     assert len({tuple(r) for r in inside["curve"]["eval_return"]}) == 3  # the policy changed between evaluations
-    assert "evaluation" not in inside and apart["evaluation"] == "apart" and apart["evaluation_compiled_s"] > 0
-    assert tts._name(apart) == "ppo_jax brax_config, evaluation apart × 2"
+    assert "evaluation" not in inside and apart["evaluation"] == "apart_cb" and apart["evaluation_compiled_s"] > 0
+    assert tts._name(apart) == "ppo_jax brax_config, evaluation apart_cb × 2"
