@@ -231,8 +231,8 @@ def run_program(p: Plan, env_name: str, key: tuple, name: str, chunks: int = 20,
     init_one = init_runs(trainer)
     out = sharding.runs_sharding(mesh)
     init = jax.jit(init_one, out_shardings=out)
-    run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None)), static_argnums=2, donate_argnums=0,
-                  out_shardings=(out, out))
+    run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None, None)), static_argnums=2, donate_argnums=0,
+                  out_shardings=(out, out))  # the chunk's first iteration unbatched: schedules branch
     part = [slice(g * size, (g + 1) * size) for g in range(groups)]
     hps = [sharding.place(sharding.take(hp, s.start, s.stop), mesh) for s in part]
     parts, start = [], 0
@@ -261,7 +261,7 @@ def run_program(p: Plan, env_name: str, key: tuple, name: str, chunks: int = 20,
     if remaining % n:  # cut at another chunk length
         n = chunk_size(remaining, chunks)
     count = remaining // n
-    compiled = run.lower(sharding.abstract(states[0], mesh), hps[0], n).compile() if count else None
+    compiled = run.lower(sharding.abstract(states[0], mesh), hps[0], n, sharding.replicated(np.int32(start), mesh)).compile() if count else None
     compile_s = time.perf_counter() - t0
     peak = memory.compiled_bytes(compiled) if count else None
     memory.check_compiled(peak, memory.device_limit(devs), tag)
@@ -280,7 +280,7 @@ def run_program(p: Plan, env_name: str, key: tuple, name: str, chunks: int = 20,
         tc = time.perf_counter()
         got = []
         for g in range(groups):
-            states[g], m = compiled(on_device(states[g]), hps[g])
+            states[g], m = compiled(on_device(states[g]), hps[g], sharding.replicated(np.int32(start + done), mesh))
             states[g] = states[g] if groups == 1 else sharding.gather(states[g])
             got.append(sharding.gather(m))
         chunk = {k: v.astype(np.float64) for k, v in sharding.take(sharding.concat(got), 0, r).items()}

@@ -140,6 +140,16 @@ def gather(tree):
                         else np.asarray(d), data, tree)
 
 
+def replicated(x, m):
+    """A host value every process holds, as a global array whole on every device of mesh `m`."""
+    import jax
+    from jax.sharding import NamedSharding, PartitionSpec, SingleDeviceSharding
+
+    x = np.asarray(x)
+    sharding = SingleDeviceSharding(m.devices.flat[0]) if m.size == 1 else NamedSharding(m, PartitionSpec())
+    return jax.make_array_from_callback(x.shape, sharding, lambda index: x[index])
+
+
 def abstract(tree, m):
     """ShapeDtypeStructs of a pytree's leaves, split over mesh `m` along the run axis: what a
     program is lowered with before its arguments are placed."""

@@ -129,7 +129,7 @@ def tail_probe(loss_fn, log_ratio_fn, params, probe: Batch, hp, beta, key) -> di
 def inner_update(loss_fn, txs, params, opt_state, batch: Batch, key, hp, beta,
                  num_epochs: int, num_minibatches: int, *, gmom_blocks: int = 0,
                  gmom_iterations: int = 100, tail_samples: int = 0, log_ratio_fn=None,
-                 axis_name: str | None = None):
+                 axis_name: str | None = None, tail_due=True):
     """Run the epochs; returns (θ*, opt_state, metrics).
 
     batch: N = num_minibatches × minibatch-size samples (transitions, or the unrolls of an
@@ -138,7 +138,8 @@ def inner_update(loss_fn, txs, params, opt_state, batch: Batch, key, hp, beta,
     epochs kept), `kl_last` (the last early-stopping KL measured) and `grad_norm`.
     gmom_blocks > 0: per-sample gradients at every step; where hp.gmom is 1 their GMOM over
     that many blocks replaces the minibatch gradient (ROBUST-PPO-NOCLIP's aggregation).
-    tail_samples > 0: `tail_probe` at the start of each epoch (the policy frozen) on the first
+    tail_samples > 0 and tail_due (a bool, traced; where it is not batched, a branch that skips the
+    probe, else a select): `tail_probe` at the start of each epoch (the policy frozen) on the first
     tail_samples samples of its first minibatch; metrics["tails"] holds each statistic [num_epochs]
     (epoch 0 on-policy, the rest off-policy; NaN beyond the budget K).
     axis_name: `batch` is the whole batch on every device of that mesh axis, `loss_fn` one
@@ -191,7 +192,10 @@ def inner_update(loss_fn, txs, params, opt_state, batch: Batch, key, hp, beta,
         tails = {}
         if tail_samples:
             probe = jax.tree.map(lambda x: x[perm[:tail_samples]], batch)
-            tails = tail_probe(loss_fn, log_ratio_fn, params, probe, hp, beta, jax.random.fold_in(epoch_key, 1))
+            probe_fn = lambda: tail_probe(loss_fn, log_ratio_fn, params, probe, hp, beta, jax.random.fold_in(epoch_key, 1))
+            shapes = jax.eval_shape(probe_fn)
+            tails = jax.lax.cond(tail_due, probe_fn,
+                                 lambda: jax.tree.map(lambda s: jnp.full(s.shape, jnp.nan, s.dtype), shapes))
             tails = {k: jnp.where(in_budget > 0, v, jnp.nan) for k, v in tails.items()}
         trained, metrics = jax.lax.scan(
             lambda c, mb: minibatch_step(c, mb, on), Learner(params, opt_state), minibatches)

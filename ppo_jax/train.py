@@ -41,6 +41,9 @@ _OUTER_PARTS = {"all": POLICY_PARTS + VALUE_PARTS, "actor": POLICY_PARTS, "criti
 
 class Trainer(NamedTuple):
     """Pure functions of one Config. `run(state, hp, n)` does n iterations; `train` all of them.
+    `run(state, hp, n, start)`: the same, given state.iteration as an unbatched int32 `start` (vmap
+    it with in_axes None), so that the iterations whose diagnostics or evaluation are not due skip
+    them under vmap instead of computing and dropping them; the numbers are the same.
 
     `policy(state, obs, hp)` is the trained policy's distribution for raw observations, with
     the state's normalizer statistics; `greedy(state, obs, hp)` its deterministic action as the
@@ -169,7 +172,11 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
         """[T, b] of this device's envs -> [T, num_envs] of all, in the envs' order."""
         return x if axis_name is None else jax.lax.all_gather(x, axis_name, axis=1, tiled=True)
 
-    def step(state: TrainState, hp):
+    def step(state: TrainState, hp, now=None):
+        """One iteration. now: state.iteration as an unbatched int32 where the caller has it (`run`'s
+        `start`), so that under vmap the diagnostics and the evaluation that are not due are branches
+        skipped, not selects computed and dropped."""
+        now = state.iteration if now is None else now
         key, k_roll, k_update = jax.random.split(state.key, 3)
         params = state.params
         norm = lambda x: normalize.normalize(state.obs_stats, x, hp.norm_obs, hp.obs_clip)
@@ -212,10 +219,10 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
             gmom_blocks=config.gmom_blocks if config.robust_grads else 0,
             gmom_iterations=config.gmom_iterations,
             tail_samples=config.tail_samples if config.tail_every else 0, log_ratio_fn=log_ratio_fn,
-            axis_name=axis_name)
+            axis_name=axis_name, tail_due=now % config.tail_every == 0 if config.tail_every else True)
         if config.tail_every:
             tails = tail_metrics(inner_metrics.pop("tails"), gather(adv), gather(traj.reward), gather(values))
-            due = state.iteration % config.tail_every == 0
+            due = now % config.tail_every == 0
             inner_metrics |= {k: jnp.where(due, v, jnp.nan) for k, v in tails.items()}
 
         sigma = schedule(hp)
@@ -247,12 +254,14 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
                                   env_state=env_state, obs_stats=obs_stats, return_stats=return_stats,
                                   returns=returns, beta=beta, key=key, iteration=state.iteration + 1)
         if config.eval_every:
-            due = new_state.iteration % config.eval_every == 0
+            due = (now + 1) % config.eval_every == 0
             metrics |= evaluate(new_state, hp, due)
         return new_state, metrics
 
-    def run(state, hp, num_iterations: int):
-        return jax.lax.scan(lambda s, _: step(s, hp), state, None, length=num_iterations)
+    def run(state, hp, num_iterations: int, start=None):
+        if start is None:
+            return jax.lax.scan(lambda s, _: step(s, hp), state, None, length=num_iterations)
+        return jax.lax.scan(lambda s, i: step(s, hp, start + i), state, jnp.arange(num_iterations, dtype=jnp.int32))
 
     def train(key, hp):
         return run(init(key, hp), hp, n_iter)

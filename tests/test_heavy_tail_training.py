@@ -107,3 +107,22 @@ def test_bad_settings_are_refused():
         BASE.replace(robust_grads=True, gmom_blocks=0).validate()
     with pytest.raises(ValueError, match="adv_clip"):
         HParams.make(adv_clip=0.0).validate()
+
+
+def test_an_unbatched_start_gives_the_same_numbers():
+    """`run(state, hp, n, start)` (the runner's call: the schedules' iteration unbatched, so the
+    diagnostics and the evaluation that are not due are skipped branches under vmap) gives the
+    runs of `train` (where they are selects), in two chunks."""
+    keys = jax.random.split(jax.random.key(3), len(VARIANTS))
+    hps = stack(VARIANTS)
+    trainer = make_trainer(ROBUST.replace(eval_every=3, eval_envs=2, eval_steps=20))
+    run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None, None)), static_argnums=2)
+    state = jax.vmap(trainer.init)(keys, hps)
+    state, first = run(state, hps, 3, jnp.int32(0))
+    state, second = run(state, hps, 3, jnp.int32(3))
+    branched = jax.tree.map(lambda a, b: np.concatenate([a, b], axis=1), first, second)
+    _, selected = jax.jit(jax.vmap(trainer.train))(keys, hps)
+    assert set(branched) == set(selected) and np.isnan(branched["tail_actor_kurtosis"][:, 1]).all()
+    assert np.isfinite(branched["tail_actor_kurtosis"][:, 0]).all() and np.isfinite(branched["eval_return"][:, 2]).all()
+    for name in selected:
+        np.testing.assert_array_equal(branched[name], selected[name], err_msg=name)
