@@ -261,7 +261,11 @@ def run_program(p: Plan, env_name: str, key: tuple, name: str, chunks: int = 20,
     if remaining % n:  # cut at another chunk length
         n = chunk_size(remaining, chunks)
     count = remaining // n
-    compiled = run.lower(sharding.abstract(states[0], mesh), hps[0], n, sharding.replicated(np.int32(start), mesh)).compile() if count else None
+
+    def first(i):  # a chunk's first iteration, whole on every device
+        return sharding.replicated(np.int32(i), mesh)
+
+    compiled = run.lower(sharding.abstract(states[0], mesh), hps[0], n, first(start)).compile() if count else None
     compile_s = time.perf_counter() - t0
     peak = memory.compiled_bytes(compiled) if count else None
     memory.check_compiled(peak, memory.device_limit(devs), tag)
@@ -280,7 +284,7 @@ def run_program(p: Plan, env_name: str, key: tuple, name: str, chunks: int = 20,
         tc = time.perf_counter()
         got = []
         for g in range(groups):
-            states[g], m = compiled(on_device(states[g]), hps[g], sharding.replicated(np.int32(start + done), mesh))
+            states[g], m = compiled(on_device(states[g]), hps[g], first(start + done))
             states[g] = states[g] if groups == 1 else sharding.gather(states[g])
             got.append(sharding.gather(m))
         chunk = {k: v.astype(np.float64) for k, v in sharding.take(sharding.concat(got), 0, r).items()}
