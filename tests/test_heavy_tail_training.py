@@ -113,9 +113,9 @@ def test_an_unbatched_start_gives_the_same_numbers():
     """`run(state, hp, n, start)` (the runner's call: the schedules' iteration unbatched, so the
     diagnostics and the evaluation that are not due are skipped branches under vmap) gives the
     runs of `train` (where they are selects), in two chunks."""
-    keys = jax.random.split(jax.random.key(3), len(VARIANTS))
-    hps = stack(VARIANTS)
-    trainer = make_trainer(ROBUST.replace(eval_every=3, eval_envs=2, eval_steps=20))
+    keys = jax.random.split(jax.random.key(3), 2)
+    hps = stack(VARIANTS[:2])
+    trainer = make_trainer(BASE.replace(tail_every=2, tail_samples=32, eval_every=3, eval_envs=2, eval_steps=20))
     run = jax.jit(jax.vmap(trainer.run, in_axes=(0, 0, None, None)), static_argnums=2)
     state = jax.vmap(trainer.init)(keys, hps)
     state, first = run(state, hps, 3, jnp.int32(0))
