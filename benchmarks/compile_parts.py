@@ -105,17 +105,13 @@ def one(mode: str, env: str, num_envs: int) -> float:
             init(self, *args, **kwargs)
             self.reset_pass = "forward"
         envs.mujoco_base.MjxTask.__init__ = forward_init
-    if mode.startswith("norm"):
-        trainer, hp, state = _trainer(env, num_envs, evaluation=mode.endswith("evaluation"), variant="brax_like_norm")
-        t = time.perf_counter()
-        if mode == "norm":
-            jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2).compile()
-        else:
-            _lower_seeds(trainer, hp, SEEDS).compile()
-        return time.perf_counter() - t
-    trainer, hp, state = _trainer(env, num_envs, evaluation=mode == "evaluation")
+    variant = "brax_like_norm" if mode.startswith("norm") else "brax_config"
+    trainer, hp, state = _trainer(env, num_envs, evaluation=mode.endswith("evaluation"), variant=variant)
     t = time.perf_counter()
-    jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2).compile()
+    if mode.startswith("norm_seeds"):
+        _lower_seeds(trainer, hp, SEEDS).compile()
+    else:
+        jax.jit(trainer.run, static_argnums=2).lower(state, hp, 2).compile()
     return time.perf_counter() - t
 
 

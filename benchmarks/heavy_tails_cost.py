@@ -3,8 +3,8 @@
     python -m benchmarks.heavy_tails_cost [--preset quick] [--env pendulum] [--iterations 6] [--out DIR]
     python -m benchmarks run heavy_tails_cost      # the paper preset on inverted_pendulum
 
-Two of the `heavy_tails` sweep's programs for --iterations iterations in 2 chunks, compile cache
-off, in one process:
+The `heavy_tails` sweep's main program and ROBUST-PPO-NOCLIP's, in four modes, each for
+--iterations iterations in 2 chunks, compile cache off, in one process:
   diagnostics  the main one (PPO, PPO-NOCLIP, advantage clipping) as the preset runs it (`tail_every`)
   robust       ROBUST-PPO-NOCLIP's, with the per-sample gradients GMOM takes at every step
                (`robust_grads`) and the diagnostics

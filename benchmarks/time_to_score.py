@@ -64,6 +64,7 @@ from experiments.stats import final_stats
 from ppo_jax import Config, HParams, make_trainer, stack
 
 MILESTONES = (5_000_000, 10_000_000, 20_000_000)
+EVALUATIONS = ("inside", "apart", "apart_cb")  # where ppo_jax's evaluation is compiled (module doc)
 EVAL = dict(eval_envs=128, eval_steps=1000)  # Brax's protocol
 TINY_STEPS = 2_000
 TINY_PPO = dict(num_envs=16, num_steps=10, num_minibatches=4, num_epochs=2, hidden_sizes=(32, 32),
@@ -150,9 +151,6 @@ def _snapshot(state):
     return jax.tree.map(jnp.copy, state.replace(env_state=None, opt_state=None, outer_state=None, returns=None))
 
 
-EVALUATIONS = ("inside", "apart", "apart_cb")  # where ppo_jax's evaluation is compiled (module doc)
-
-
 def ppo_row(cfg: Config, hp: HParams, seeds: int, variant: str = "brax_config", evaluation: str = "inside") -> dict:
     """ppo_jax's `seeds` runs vmapped, in chunks of eval_every iterations, timed per evaluation;
     `evaluation` of EVALUATIONS: compiled into the training program, or as its own beside it."""
@@ -181,9 +179,9 @@ def ppo_row(cfg: Config, hp: HParams, seeds: int, variant: str = "brax_config", 
     compile_s = time.perf_counter() - t0
     steps, times, returns, pending = [], [], [], []
 
-    def evaluate(upto: int):
-        """Evaluate the pending snapshots until at most `upto` are left, recording each result's time."""
-        while len(pending) > upto:
+    def evaluate_pending():
+        """Evaluate the pending snapshots in order, recording each result's time."""
+        while pending:
             step, snap = pending.pop(0)
             r = np.asarray(jax.device_get(evaluator["compiled"](snap, hps)["eval_return"]), dtype=float)
             times.append(time.perf_counter() - t0)
@@ -200,14 +198,14 @@ def ppo_row(cfg: Config, hp: HParams, seeds: int, variant: str = "brax_config", 
             continue
         pending.append((chunk * cfg.eval_every * cfg.batch_size, _snapshot(state)))
         if "compiled" in evaluator:
-            evaluate(0)
+            evaluate_pending()
         else:
             jax.block_until_ready(m["env_steps"])  # the card trains while the evaluation compiles
     if apart:
         thread.join()
         if "error" in evaluator:
             raise evaluator["error"]
-        evaluate(0)
+        evaluate_pending()
     wall_s = time.perf_counter() - t0
     returns = np.stack(returns)  # [evals, seeds]
     times = np.asarray(times)

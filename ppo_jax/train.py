@@ -213,17 +213,17 @@ def make_trainer(config: Config, axis_name: str | None = None) -> Trainer:
         else:
             every_env = jax.tree.map(lambda x: flat(gather(x)), columns)
         txs = inner.optimizers(hp, state.iteration / n_iter)
+        tail_due = now % config.tail_every == 0 if config.tail_every else True
         theta_star, opt_state, inner_metrics = inner.inner_update(
             loss_fn, txs, params, state.opt_state, every_env, k_update, hp, state.beta,
             config.num_epochs, config.num_minibatches,
             gmom_blocks=config.gmom_blocks if config.robust_grads else 0,
             gmom_iterations=config.gmom_iterations,
             tail_samples=config.tail_samples if config.tail_every else 0, log_ratio_fn=log_ratio_fn,
-            axis_name=axis_name, tail_due=now % config.tail_every == 0 if config.tail_every else True)
+            axis_name=axis_name, tail_due=tail_due)
         if config.tail_every:
             tails = tail_metrics(inner_metrics.pop("tails"), gather(adv), gather(traj.reward), gather(values))
-            due = now % config.tail_every == 0
-            inner_metrics |= {k: jnp.where(due, v, jnp.nan) for k, v in tails.items()}
+            inner_metrics |= {k: jnp.where(tail_due, v, jnp.nan) for k, v in tails.items()}
 
         sigma = schedule(hp)
         moved, outer_state, delta_norm = outer.outer_step(
